@@ -1,0 +1,17 @@
+# The CNN of Fig. 4.2 on the filtered channels, no projection: the "CNN" ablation row of
+# Table 4.1. Also the base of csp_cnn and pca_cnn, which only swap the projection.
+name: CNN
+projection:
+  _target_: eegnets.projections.IdentityProjection
+net:                  # keyword arguments of eegnets.models.EEGCNN (stored in checkpoints)
+  n_filters: [8, 16, 32]
+  kernel_time: [11, 7, 5]
+  pool_time: [8, 4, 4]
+  kernel_chans: 1
+  hidden: [64]
+  dropout: 0.5
+optimizer:
+  _target_: torch.optim.AdamW
+  _partial_: true
+  lr: 3.0e-3
+  weight_decay: 1.0e-2

@@ -1,0 +1,18 @@
+# Entry point of `python train.py`. Pick an experiment with `experiment=NAME`; any key can
+# be overridden on the command line (`runs=3 data.subjects=[1,2]`), and `-m` sweeps.
+defaults:
+  - _self_
+  - data: synthetic_mi
+  - model: csp_cnn
+  - trainer: cpu
+  - logger: csv
+  - paths: default
+  - hydra: default
+  - experiment: mi_csp_cnn
+
+task: eeg            # which runner train.py dispatches to
+experiment_name: ???  # set by the experiment file; names the output folder
+seed: 0              # base seed; each (subject, run) fit uses seed + 1000*subject + run
+runs: 5              # evaluation runs per subject: held-out sessions (4:1) or folds
+num_threads: 2       # torch intra-op threads (this project's CPU machines have 2 cores)
+reference: null      # the thesis' values, shown beside ours (set by experiments)

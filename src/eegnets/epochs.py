@@ -1,0 +1,166 @@
+"""From recordings to labelled epochs: a ``Paradigm`` says which annotations are which class,
+which channels a decoder uses, how to filter and which window around each cue to cut.
+
+Synthetic and real recordings flow through the same code: anything MNE reads as a ``Raw``
+with annotations. Every check names the recording and the field at fault, and no epoch is
+dropped silently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import mne
+import numpy as np
+
+from eegnets.preprocessing import BandpassSpec, preprocess_raw
+
+
+class RecordingSource(Protocol):
+    """Anything that lists subjects and loads a subject's sessions as ``Raw`` objects."""
+
+    @property
+    def subjects(self) -> list[int]: ...
+
+    def load(self, subject: int) -> list[mne.io.BaseRaw]: ...
+
+
+@dataclass(frozen=True)
+class Paradigm:
+    """What a decoder reads from a recording.
+
+    ``classes``: class names in label order. ``event_map``: annotation description -> class
+    name (descriptions not in it are ignored, e.g. ``fixation``). ``picks``: channels in the
+    decoder's input order. ``tmin_s``/``tmax_s``: epoch window around each annotation onset.
+    ``sfreq``: the rate the decoder expects; a recording at another rate is an error unless
+    ``resample`` is true.
+    """
+
+    name: str
+    classes: Sequence[str]
+    event_map: Mapping[str, str]
+    picks: Sequence[str]
+    tmin_s: float
+    tmax_s: float
+    band: BandpassSpec
+    sfreq: float = 200.0
+    resample: bool = False
+
+    def __post_init__(self) -> None:
+        if self.tmax_s <= self.tmin_s:
+            raise ValueError(f"paradigm {self.name}: tmax_s ({self.tmax_s}) must exceed "
+                             f"tmin_s ({self.tmin_s})")
+        stray = sorted(set(self.event_map.values()) - set(self.classes))
+        if stray:
+            raise ValueError(f"paradigm {self.name}: event_map maps to {stray}, which are not "
+                             f"among classes {list(self.classes)}")
+        if not self.picks:
+            raise ValueError(f"paradigm {self.name}: picks is empty")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping) -> Paradigm:
+        """Build from a plain mapping (a Hydra ``data.paradigm`` node)."""
+        cfg = dict(cfg)
+        cfg["band"] = BandpassSpec(**dict(cfg["band"]))
+        cfg["classes"] = tuple(cfg["classes"])
+        cfg["picks"] = tuple(cfg["picks"])
+        cfg["event_map"] = dict(cfg["event_map"])
+        return cls(**cfg)
+
+    @property
+    def n_times(self) -> int:
+        """Samples per epoch (MNE includes both ends of the window)."""
+        return int(round((self.tmax_s - self.tmin_s) * self.sfreq)) + 1
+
+
+@dataclass
+class SubjectEpochs:
+    """All epochs of one subject: ``X`` (n, C, T) in volts, ``y`` (n,) class indices,
+    ``session`` (n,) 1-based session of each epoch, in recording order."""
+
+    X: np.ndarray
+    y: np.ndarray
+    session: np.ndarray
+    ch_names: list[str]
+    class_names: list[str]
+    sfreq: float
+    subject: int
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+def recording_label(raw: mne.io.BaseRaw, fallback: str) -> str:
+    """A human name for a recording: its file if it has one, else ``fallback``."""
+    files = [f for f in (raw.filenames or []) if f]
+    return str(files[0]) if files else fallback
+
+
+def check_recording(raw: mne.io.BaseRaw, paradigm: Paradigm, label: str) -> mne.io.BaseRaw:
+    """Validate channels, sampling rate and finiteness; resample if the paradigm allows."""
+    missing = [ch for ch in paradigm.picks if ch not in raw.ch_names]
+    if missing:
+        raise ValueError(f"{label}: channel(s) {missing} needed by paradigm {paradigm.name!r} "
+                         f"are missing; the recording has {raw.ch_names}")
+    if not np.isclose(raw.info["sfreq"], paradigm.sfreq):
+        if not paradigm.resample:
+            raise ValueError(f"{label}: sampling rate {raw.info['sfreq']} Hz, paradigm "
+                             f"{paradigm.name!r} expects {paradigm.sfreq} Hz; set "
+                             "data.paradigm.resample=true to resample")
+        raw = raw.copy().load_data(verbose="error").resample(paradigm.sfreq, verbose="error")
+    data = raw.get_data(picks="eeg")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        ch_idx, t_idx = np.argwhere(bad)[0]
+        eeg_names = [raw.ch_names[i] for i in mne.pick_types(raw.info, eeg=True)]
+        raise ValueError(f"{label}: non-finite sample (NaN/inf) in channel "
+                         f"{eeg_names[ch_idx]!r} at {t_idx / raw.info['sfreq']:.3f} s; "
+                         "interpolate or drop the channel before decoding")
+    return raw
+
+
+def epochs_from_raw(raw: mne.io.BaseRaw, paradigm: Paradigm, label: str
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Preprocess ``raw`` and cut its labelled epochs: X (n, C, T) volts, y (n,) indices."""
+    raw = check_recording(raw, paradigm, label)
+    descriptions = sorted(set(raw.annotations.description))
+    event_id = {d: i for i, d in enumerate(paradigm.event_map) if d in descriptions}
+    if not event_id:
+        raise ValueError(f"{label}: none of the annotations {descriptions} is in the event_map "
+                         f"of paradigm {paradigm.name!r} ({list(paradigm.event_map)})")
+    raw = preprocess_raw(raw, paradigm.band)
+    events, _ = mne.events_from_annotations(raw, event_id=event_id, verbose="error")
+    epochs = mne.Epochs(raw, events, event_id=event_id, tmin=paradigm.tmin_s,
+                        tmax=paradigm.tmax_s, baseline=None, picks=list(paradigm.picks),
+                        preload=True, reject_by_annotation=False, verbose="error")
+    if len(epochs) != len(events):
+        lost = [f"{events[i, 0] / raw.info['sfreq']:.2f} s" for i, log in
+                enumerate(epochs.drop_log) if log]
+        raise ValueError(f"{label}: {len(lost)} epoch(s) at {lost} do not fit in the recording "
+                         f"for the window [{paradigm.tmin_s}, {paradigm.tmax_s}] s")
+    code_to_class = {code: paradigm.classes.index(paradigm.event_map[d])
+                     for d, code in event_id.items()}
+    y = np.array([code_to_class[c] for c in epochs.events[:, 2]], dtype=np.int64)
+    return epochs.get_data(copy=False).astype(np.float32), y
+
+
+def load_subject_epochs(source: RecordingSource, subject: int,
+                        paradigm: Paradigm) -> SubjectEpochs:
+    """Load, check, preprocess and epoch every session of ``subject``."""
+    xs, ys, sessions = [], [], []
+    for session, raw in enumerate(source.load(subject), start=1):
+        label = recording_label(raw, f"subject {subject} session {session}")
+        x, y = epochs_from_raw(raw, paradigm, label)
+        xs.append(x)
+        ys.append(y)
+        sessions.append(np.full(len(y), session))
+    y = np.concatenate(ys)
+    absent = [c for i, c in enumerate(paradigm.classes) if not np.any(y == i)]
+    if absent:
+        raise ValueError(f"subject {subject}: no epochs of class(es) {absent} in any session")
+    return SubjectEpochs(X=np.concatenate(xs), y=y, session=np.concatenate(sessions),
+                         ch_names=list(paradigm.picks), class_names=list(paradigm.classes),
+                         sfreq=paradigm.sfreq, subject=subject)

@@ -1,0 +1,87 @@
+"""Classifier metrics of thesis 4.7.1: CA (eq. 4.12), TPR (eq. 4.13), FPR (eq. 4.14) and
+Cohen's kappa (eqs. 4.15-4.16), computed from a confusion matrix.
+
+Multi-class convention: the confusion matrix ``cm[i, j]`` counts trials of true class ``i``
+predicted as ``j``. A decoder may also *reject* a trial (the "no MI" output of 4.3.1.3); that
+is an extra last column, a prediction that is wrong for every true class. With two classes
+(P300: non-target, target) TPR and FPR are those of the positive class, the last one, as in
+eqs. 4.13-4.14. With more classes (MI) they are one-vs-rest per class, macro-averaged over
+the true classes; a rejected trial is a false negative of its class and a true negative of
+every other class. Kappa uses the
+multi-class chance agreement ``p_e = sum_k (row_k / N) (col_k / N)``, which for two classes
+is eq. 4.16 exactly; rejections count as a category of their own, as in scikit-learn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+REJECTED = -1  # label of a rejected trial ("no MI", 4.3.1.3)
+
+
+@dataclass(frozen=True)
+class ClassifierScores:
+    """CA in percent, TPR and FPR in [0, 1], kappa in [-1, 1]."""
+
+    ca: float
+    tpr: float
+    fpr: float
+    kappa: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int) -> np.ndarray:
+    """(K, K + 1) counts; column K holds rejected trials (``y_pred == REJECTED``)."""
+    y_true, y_pred = np.asarray(y_true), np.asarray(y_pred)
+    if y_true.shape != y_pred.shape:
+        raise ValueError(f"y_true {y_true.shape} and y_pred {y_pred.shape} differ in shape")
+    if y_true.size and (y_true.min() < 0 or y_true.max() >= n_classes):
+        raise ValueError(f"y_true must lie in 0..{n_classes - 1}")
+    if y_pred.size and (y_pred.min() < REJECTED or y_pred.max() >= n_classes):
+        raise ValueError(f"y_pred must lie in 0..{n_classes - 1} or be {REJECTED} (rejected)")
+    cols = np.where(y_pred == REJECTED, n_classes, y_pred)
+    cm = np.zeros((n_classes, n_classes + 1), dtype=np.int64)
+    np.add.at(cm, (y_true, cols), 1)
+    return cm
+
+
+def scores_from_confusion(cm: np.ndarray) -> ClassifierScores:
+    """CA, macro TPR/FPR and kappa from a (K, K) or (K, K + 1) confusion matrix."""
+    cm = np.asarray(cm, dtype=float)
+    k = cm.shape[0]
+    if cm.shape[1] == k:
+        cm = np.concatenate([cm, np.zeros((k, 1))], axis=1)
+    if cm.shape != (k, k + 1):
+        raise ValueError(f"confusion matrix must be (K, K) or (K, K+1), got {cm.shape}")
+    n = cm.sum()
+    if n == 0:
+        raise ValueError("empty confusion matrix")
+    tp = np.diag(cm[:, :k])
+    row = cm.sum(axis=1)                  # true class counts: TP + FN
+    col = cm[:, :k].sum(axis=0)           # predicted class counts: TP + FP
+    fp = col - tp
+    tn = n - row - fp
+    negatives = fp + tn
+    tpr_c = np.divide(tp, row, out=np.zeros(k), where=row > 0)              # eq. 4.13
+    fpr_c = np.divide(fp, negatives, out=np.zeros(k), where=negatives > 0)  # eq. 4.14
+    if k == 2:
+        tpr, fpr = tpr_c[1], fpr_c[1]
+    else:
+        present = row > 0
+        tpr, fpr = tpr_c[present].mean(), fpr_c[present].mean()
+    p_a = tp.sum() / n                                 # eq. 4.12
+    col_all = cm.sum(axis=0)
+    row_all = np.concatenate([row, [0.0]])             # no true trial is of "rejected"
+    p_e = float((row_all * col_all).sum() / n**2)      # eq. 4.16 (multi-class form)
+    kappa = (p_a - p_e) / (1.0 - p_e) if p_e < 1.0 else 0.0   # eq. 4.15
+    return ClassifierScores(ca=float(100.0 * p_a), tpr=float(tpr), fpr=float(fpr), kappa=float(kappa))
+
+
+def classifier_scores(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int
+                      ) -> ClassifierScores:
+    """Scores of predictions ``y_pred`` (``REJECTED`` allowed) against ``y_true``."""
+    return scores_from_confusion(confusion_matrix(y_true, y_pred, n_classes))

@@ -1,0 +1,102 @@
+"""Tables and figures of a decoder evaluation: the per-subject table in the form of thesis
+Table 4.2 (mean and standard deviation over runs), CSV files and a confusion-matrix plot.
+The thesis' values, when given, stand in a separate reference column, never in ours.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from eegnets.io import atomic_write, atomic_write_text  # noqa: E402
+
+METRICS: tuple[tuple[str, str, str], ...] = (
+    ("ca", "CA(%)", "{:.2f}"), ("tpr", "TPR", "{:.2f}"), ("fpr", "FPR", "{:.2f}"),
+    ("kappa", "κ", "{:.2f}"), ("ct_s", "Time(s)", "{:.4f}"))
+
+
+def write_csv(path: str | Path, rows: Sequence[Mapping]) -> Path:
+    """Write dict rows (same keys) to CSV atomically."""
+    if not rows:
+        raise ValueError(f"no rows to write to {path}")
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return atomic_write_text(path, buf.getvalue())
+
+
+def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
+    """Per-subject mean and std over runs of each metric, plus an ``Avg`` row (mean of the
+    subject means, std across subjects)."""
+    subjects = sorted({r["subject"] for r in rows})
+    out = []
+    for s in subjects:
+        runs = [r for r in rows if r["subject"] == s]
+        entry: dict = {"subject": s, "n_runs": len(runs)}
+        for key, _, _ in METRICS:
+            vals = np.array([r[key] for r in runs], dtype=float)
+            entry[key], entry[f"{key}_std"] = float(vals.mean()), float(vals.std())
+        out.append(entry)
+    avg: dict = {"subject": "Avg", "n_runs": len(rows)}
+    for key, _, _ in METRICS:
+        vals = np.array([e[key] for e in out])
+        avg[key], avg[f"{key}_std"] = float(vals.mean()), float(vals.std())
+    return [*out, avg]
+
+
+def subject_table_markdown(summary: Sequence[Mapping], title: str,
+                           reference: Mapping | None = None) -> str:
+    """Table 4.2 layout: a row per metric, a column per subject, ``Avg``, and optionally the
+    thesis' average as a reference column. CA carries ``(± std over runs)``."""
+    header = ["Metric", *[f"Sub {e['subject']}" if e["subject"] != "Avg" else "Avg"
+                          for e in summary]]
+    if reference:
+        header.append(f"Thesis ({reference.get('source', 'reference')})")
+    lines = [f"**{title}**", "", "| " + " | ".join(header) + " |",
+             "|" + "---|" * len(header)]
+    for key, label, fmt in METRICS:
+        cells = []
+        for e in summary:
+            cell = fmt.format(e[key])
+            if key == "ca":
+                cell += f" (±{e['ca_std']:.2f})"
+            cells.append(cell)
+        if reference:
+            ref = reference.get(key)
+            cells.append("–" if ref is None else fmt.format(ref))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_confusion(cm: np.ndarray, class_names: Sequence[str], path: str | Path,
+                   title: str) -> Path:
+    """Save a row-normalised confusion matrix (counts annotated); a last column, if
+    present, holds rejected ("no MI") trials."""
+    cm = np.asarray(cm)
+    cols = list(class_names) + (["rejected"] if cm.shape[1] > cm.shape[0] else [])
+    frac = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(1.2 * len(cols) + 2, 1.1 * len(class_names) + 1.5))
+    im = ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
+    for i in range(cm.shape[0]):
+        for j in range(cm.shape[1]):
+            ax.text(j, i, f"{frac[i, j]:.2f}\n({cm[i, j]})", ha="center", va="center",
+                    color="white" if frac[i, j] > 0.5 else "black", fontsize=8)
+    ax.set_xticks(range(len(cols)), cols)
+    ax.set_yticks(range(len(class_names)), class_names)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    ax.set_title(title)
+    fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, dpi=120, format="png"))
+    plt.close(fig)
+    return Path(path)

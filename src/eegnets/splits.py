@@ -1,0 +1,40 @@
+"""Within-subject evaluation protocols (thesis 4.5.2, 4.7.1).
+
+``session``: the thesis records five sessions per subject; run ``r`` tests on session
+``r mod n_sessions`` and trains on the others (4:1 with five sessions).
+``kfold``: stratified k-fold over trials (seeded); run ``r`` tests on fold ``r mod k``.
+The validation set (for the best checkpoint) is a stratified share of the training part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.model_selection import StratifiedKFold, train_test_split
+
+PROTOCOLS = ("session", "kfold")
+
+
+def train_test_indices(y: np.ndarray, session: np.ndarray, protocol: str, run: int,
+                       n_folds: int = 5, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the training and test trials of run ``run``."""
+    if protocol == "session":
+        sessions = np.unique(session)
+        if len(sessions) < 2:
+            raise ValueError("protocol 'session' needs at least 2 sessions, the recording has "
+                             f"{len(sessions)}; use data.split.protocol=kfold")
+        held_out = sessions[run % len(sessions)]
+        return np.flatnonzero(session != held_out), np.flatnonzero(session == held_out)
+    if protocol == "kfold":
+        folds = StratifiedKFold(n_splits=n_folds, shuffle=True, random_state=seed)
+        train, test = list(folds.split(np.zeros(len(y)), y))[run % n_folds]
+        return train, test
+    raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
+
+
+def split_validation(train: np.ndarray, y: np.ndarray, fraction: float, seed: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Stratified (fit, validation) split of the training indices ``train``."""
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"val_fraction must be in (0, 1), got {fraction}")
+    fit, val = train_test_split(train, test_size=fraction, stratify=y[train], random_state=seed)
+    return np.sort(fit), np.sort(val)

@@ -1,0 +1,85 @@
+"""Every experiment composes and its parts instantiate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import instantiate
+from omegaconf import OmegaConf, open_dict
+
+from eegnets.epochs import Paradigm
+from eegnets.models import EEGCNN
+from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
+
+pytestmark = pytest.mark.unit
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
+
+
+def _compose(overrides: list[str]):
+    with initialize_config_dir(str(CONFIGS), version_base="1.3"):
+        cfg = compose("train", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):   # what a real run sets: its output folder
+        cfg.hydra.runtime.output_dir = cfg.hydra.run.dir
+    HydraConfig.instance().set_config(cfg)
+    return cfg
+
+
+def test_all_expected_experiments_exist():
+    assert {"mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn"} <= set(EXPERIMENTS)
+
+
+def test_default_is_mi_csp_cnn():
+    cfg = _compose([])
+    assert cfg.experiment_name == "mi_csp_cnn"
+    assert cfg.data.name == "synthetic_mi" and cfg.model.name == "CSP+CNN"
+    assert cfg.trainer.accelerator == "cpu" and "CSVLogger" in cfg.logger._target_
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_experiment_instantiates(experiment, tmp_path):
+    cfg = _compose([f"experiment={experiment}", f"hydra.run.dir={tmp_path}"])
+    job = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+    resolved = OmegaConf.to_yaml(OmegaConf.to_container(job, resolve=True))
+    assert "${" not in resolved and "???" not in resolved   # every value resolves
+    source = instantiate(cfg.data.source)
+    paradigm = Paradigm.from_config(cfg.data.paradigm)
+    assert source.subjects == list(range(1, 11))
+    assert set(paradigm.picks) <= set(source.channels)
+    projection = instantiate(cfg.model.projection)
+    n_components = {OneVsRestCSP: lambda p: p.n_filters * len(paradigm.classes),
+                    SpatialPCA: lambda p: p.n_components,
+                    IdentityProjection: lambda p: len(paradigm.picks)}[type(projection)](projection)
+    net = EEGCNN(n_components, len(paradigm.classes), paradigm.n_times,
+                 **OmegaConf.to_container(cfg.model.net))
+    assert net.n_outputs == (3 if paradigm.name == "mi" else 2)
+    trainer = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert trainer.max_epochs == cfg.trainer.max_epochs
+    assert instantiate(cfg.logger, name="x").save_dir.startswith(str(tmp_path))
+    assert cfg.reference.ca > 0      # the thesis' value to stand beside ours
+
+
+@pytest.mark.parametrize(("trainer", "expected"), [("gpu", {"accelerator": "gpu"}),
+                                                   ("ddp", {"strategy": "ddp",
+                                                            "sync_batchnorm": True})])
+def test_accelerator_configs_compose(trainer, expected):
+    cfg = _compose([f"trainer={trainer}"])
+    for key, value in expected.items():
+        assert cfg.trainer[key] == value
+
+
+def test_wandb_logger_is_offline_without_an_account(monkeypatch, tmp_path):
+    import train
+
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert train.wandb_offline() is True
+    monkeypatch.setenv("WANDB_API_KEY", "x")
+    assert train.wandb_offline() is False
+    cfg = _compose(["logger=wandb"])
+    assert cfg.logger.group == "mi_csp_cnn"
