@@ -5,10 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
-from omegaconf import OmegaConf, open_dict
+from omegaconf import OmegaConf
 
 from eegnets.epochs import Paradigm
 from eegnets.models import EEGCNN
@@ -20,29 +18,20 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
 
 
-def _compose(overrides: list[str]):
-    with initialize_config_dir(str(CONFIGS), version_base="1.3"):
-        cfg = compose("train", overrides=overrides, return_hydra_config=True)
-    with open_dict(cfg):   # what a real run sets: its output folder
-        cfg.hydra.runtime.output_dir = cfg.hydra.run.dir
-    HydraConfig.instance().set_config(cfg)
-    return cfg
-
-
 def test_all_expected_experiments_exist():
     assert {"mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn"} <= set(EXPERIMENTS)
 
 
-def test_default_is_mi_csp_cnn():
-    cfg = _compose([])
+def test_default_is_mi_csp_cnn(compose_train):
+    cfg = compose_train([])
     assert cfg.experiment_name == "mi_csp_cnn"
     assert cfg.data.name == "synthetic_mi" and cfg.model.name == "CSP+CNN"
     assert cfg.trainer.accelerator == "cpu" and "CSVLogger" in cfg.logger._target_
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
-def test_experiment_instantiates(experiment, tmp_path):
-    cfg = _compose([f"experiment={experiment}", f"hydra.run.dir={tmp_path}"])
+def test_experiment_instantiates(experiment, compose_train, tmp_path):
+    cfg = compose_train([f"experiment={experiment}"])
     job = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
     resolved = OmegaConf.to_yaml(OmegaConf.to_container(job, resolve=True))
     assert "${" not in resolved and "???" not in resolved   # every value resolves
@@ -66,13 +55,13 @@ def test_experiment_instantiates(experiment, tmp_path):
 @pytest.mark.parametrize(("trainer", "expected"), [("gpu", {"accelerator": "gpu"}),
                                                    ("ddp", {"strategy": "ddp",
                                                             "sync_batchnorm": True})])
-def test_accelerator_configs_compose(trainer, expected):
-    cfg = _compose([f"trainer={trainer}"])
+def test_accelerator_configs_compose(trainer, expected, compose_train):
+    cfg = compose_train([f"trainer={trainer}"])
     for key, value in expected.items():
         assert cfg.trainer[key] == value
 
 
-def test_wandb_logger_is_offline_without_an_account(monkeypatch, tmp_path):
+def test_wandb_logger_is_offline_without_an_account(monkeypatch, tmp_path, compose_train):
     import train
 
     monkeypatch.delenv("WANDB_API_KEY", raising=False)
@@ -81,5 +70,5 @@ def test_wandb_logger_is_offline_without_an_account(monkeypatch, tmp_path):
     assert train.wandb_offline() is True
     monkeypatch.setenv("WANDB_API_KEY", "x")
     assert train.wandb_offline() is False
-    cfg = _compose(["logger=wandb"])
+    cfg = compose_train(["logger=wandb"])
     assert cfg.logger.group == "mi_csp_cnn"

@@ -8,7 +8,7 @@ import mne
 import numpy as np
 import pytest
 
-from eegnets.epochs import Paradigm, epochs_from_raw, load_subject_epochs
+from eegnets.epochs import epochs_from_raw, load_subject_epochs
 from eegnets.synthetic import SyntheticMotorImagery
 
 pytestmark = pytest.mark.unit

@@ -7,8 +7,12 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from eegnets.preprocessing import (BandpassSpec, StreamingFilter, common_average_reference,
-                                   preprocess_raw)
+from eegnets.preprocessing import (
+    BandpassSpec,
+    StreamingFilter,
+    common_average_reference,
+    preprocess_raw,
+)
 
 pytestmark = pytest.mark.unit
 

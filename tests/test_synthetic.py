@@ -101,7 +101,8 @@ def test_p300_peak_in_target_grand_average(p300_source):
 def test_oddball_sequences_have_one_target_per_repetition(p300_source):
     raw = p300_source.load(2)[0]
     flashes = [a for a in raw.annotations if a["description"] in ("target", "nontarget")]
-    assert len(flashes) == p300_source.trials_per_session * p300_source.n_objects * p300_source.n_repetitions
+    src = p300_source
+    assert len(flashes) == src.trials_per_session * src.n_objects * src.n_repetitions
     per_trial: dict[int, list] = {}
     for a in flashes:
         per_trial.setdefault(a["extras"]["trial"], []).append(a)

@@ -10,8 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 
 from eegnets.decoder import EEGDecoder
@@ -21,7 +19,7 @@ from eegnets.training import run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["runs=1", "data.subjects=[1]", "data.source.n_sessions=2",
-         "data.source.trials_per_session=6"]
+         "data.source.trials_per_session=12"]
 
 
 def _train(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -61,19 +59,12 @@ def test_multirun_sweeps_seeds(tmp_path):
     assert seeds == [1000, 1007]
 
 
-def _compose(overrides: list[str]):
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
-        cfg = compose("train", overrides=overrides, return_hydra_config=True)
-    HydraConfig.instance().set_config(cfg)
-    return cfg
-
-
 @pytest.mark.slow
-def test_mi_decoder_learns_and_its_checkpoint_reproduces(tmp_path):
+def test_mi_decoder_learns_and_its_checkpoint_reproduces(compose_train, tmp_path):
     """Separable synthetic MI (deep ERD): accuracy far above the 33 % chance level, and the
     saved best checkpoint alone gives the same test predictions."""
-    cfg = _compose(["runs=1", "data.subjects=[1]", "data.source.erd_depth=0.9",
-                    "data.source.snr=2.0", "trainer.max_epochs=25", f"hydra.run.dir={tmp_path}"])
+    cfg = compose_train(["runs=1", "data.subjects=[1]", "data.source.erd_depth=0.9",
+                         "data.source.snr=2.0", "trainer.max_epochs=25"])
     result = run_experiment(cfg, tmp_path)
     row = result.rows[0]
     assert row["ca"] > 70.0 and row["kappa"] > 0.5
@@ -91,10 +82,9 @@ def test_mi_decoder_learns_and_its_checkpoint_reproduces(tmp_path):
 
 
 @pytest.mark.slow
-def test_p300_decoder_learns(tmp_path):
-    cfg = _compose(["experiment=p300_pca_cnn", "runs=1", "data.subjects=[1]",
-                    "data.source.snr=3.0", "data.source.n_sessions=3",
-                    f"hydra.run.dir={tmp_path}"])
+def test_p300_decoder_learns(compose_train, tmp_path):
+    cfg = compose_train(["experiment=p300_pca_cnn", "runs=1", "data.subjects=[1]",
+                         "data.source.snr=3.0", "data.source.n_sessions=3"])
     row = run_experiment(cfg, tmp_path).rows[0]
     # always answering "non-target" would give CA 80 % but TPR 0 and kappa 0
     assert row["tpr"] > 0.6 and row["fpr"] < 0.25 and row["kappa"] > 0.4

@@ -78,7 +78,8 @@ def scores_from_confusion(cm: np.ndarray) -> ClassifierScores:
     row_all = np.concatenate([row, [0.0]])             # no true trial is of "rejected"
     p_e = float((row_all * col_all).sum() / n**2)      # eq. 4.16 (multi-class form)
     kappa = (p_a - p_e) / (1.0 - p_e) if p_e < 1.0 else 0.0   # eq. 4.15
-    return ClassifierScores(ca=float(100.0 * p_a), tpr=float(tpr), fpr=float(fpr), kappa=float(kappa))
+    return ClassifierScores(ca=float(100.0 * p_a), tpr=float(tpr), fpr=float(fpr),
+                            kappa=float(kappa))
 
 
 def classifier_scores(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -78,11 +79,13 @@ def subject_table_markdown(summary: Sequence[Mapping], title: str,
 
 
 def plot_confusion(cm: np.ndarray, class_names: Sequence[str], path: str | Path,
-                   title: str) -> Path:
-    """Save a row-normalised confusion matrix (counts annotated); a last column, if
-    present, holds rejected ("no MI") trials."""
+                   title: str, show_rejected: bool = True) -> Path:
+    """Save a row-normalised confusion matrix (counts annotated). ``cm`` is (K, K + 1), the
+    last column holding rejected ("no MI") trials, shown when ``show_rejected``."""
     cm = np.asarray(cm)
-    cols = list(class_names) + (["rejected"] if cm.shape[1] > cm.shape[0] else [])
+    if not show_rejected:
+        cm = cm[:, : len(class_names)]
+    cols = list(class_names) + (["rejected"] if show_rejected else [])
     frac = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
     fig, ax = plt.subplots(figsize=(1.2 * len(cols) + 2, 1.1 * len(class_names) + 1.5))
     im = ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
@@ -94,7 +97,7 @@ def plot_confusion(cm: np.ndarray, class_names: Sequence[str], path: str | Path,
     ax.set_yticks(range(len(class_names)), class_names)
     ax.set_xlabel("predicted")
     ax.set_ylabel("true")
-    ax.set_title(title)
+    ax.set_title(textwrap.fill(title, 40), fontsize=10)
     fig.colorbar(im, ax=ax, fraction=0.046)
     fig.tight_layout()
     atomic_write(path, lambda p: fig.savefig(p, dpi=120, format="png"))

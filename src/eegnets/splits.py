@@ -36,5 +36,13 @@ def split_validation(train: np.ndarray, y: np.ndarray, fraction: float, seed: in
     """Stratified (fit, validation) split of the training indices ``train``."""
     if not 0.0 < fraction < 1.0:
         raise ValueError(f"val_fraction must be in (0, 1), got {fraction}")
+    counts = np.bincount(y[train])
+    n_val = int(np.ceil(fraction * len(train)))
+    n_classes = int(np.count_nonzero(counts))
+    if counts[counts > 0].min() < 2 or n_val < n_classes or len(train) - n_val < n_classes:
+        raise ValueError(f"{len(train)} training trials (per class {counts.tolist()}) are too "
+                         f"few for a stratified validation share of {fraction}: every class "
+                         "needs trials on both sides; record more trials or change "
+                         "data.split.val_fraction")
     fit, val = train_test_split(train, test_size=fraction, stratify=y[train], random_state=seed)
     return np.sort(fit), np.sort(val)

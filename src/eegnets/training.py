@@ -26,8 +26,7 @@ from eegnets.decoder import EEGDecoder, inference_time_s
 from eegnets.epochs import Paradigm, SubjectEpochs, load_subject_epochs
 from eegnets.io import AtomicCheckpointIO, atomic_write_text
 from eegnets.metrics import scores_from_confusion
-from eegnets.reporting import (plot_confusion, subject_table_markdown, summarize_subjects,
-                               write_csv)
+from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects, write_csv
 
 log = logging.getLogger(__name__)
 
@@ -137,5 +136,6 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
     write_csv(output_dir / "confusion_matrix.csv",
               [{"true": c, **dict(zip(cols, map(int, confusion[i]), strict=True))}
                for i, c in enumerate(class_names)])
-    plot_confusion(confusion, class_names, output_dir / "confusion_matrix.png", title)
+    plot_confusion(confusion, class_names, output_dir / "confusion_matrix.png", title,
+                   show_rejected=cfg.data.reject_threshold is not None)
     return ExperimentResult(rows, summary, confusion, class_names, table)

@@ -133,7 +133,7 @@ class SyntheticEEG(ABC):
         return raw
 
     def _background(self, n: int, head: SubjectHead, rng: np.random.Generator) -> np.ndarray:
-        """(n_channels, n) µV of background: 1/f sources, alpha, line noise, sensor noise, blinks."""
+        """(n_channels, n) µV: 1/f sources, alpha, line noise, sensor noise and blinks."""
         bg = self.background
         positions = signals.random_scalp_points(bg.n_noise_sources, rng)
         mixing = np.stack([head.project(p) for p in positions], axis=1)
