@@ -11,6 +11,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 
 from eegnets.epochs import Paradigm
+from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.preprocessing import BandpassSpec
 from eegnets.synthetic import SyntheticMotorImagery, SyntheticP300
 
@@ -37,7 +38,7 @@ def compose_train(tmp_path) -> Callable[[list[str]], DictConfig]:
 def mi_paradigm() -> Paradigm:
     return Paradigm(name="mi", classes=("left", "right", "feet"),
                     event_map={"left": "left", "right": "right", "feet": "feet"},
-                    picks=("C3", "C4", "Cz", "P3", "P4", "Pz"), tmin_s=0.5, tmax_s=3.5,
+                    picks=MI_CHANNELS, tmin_s=0.5, tmax_s=3.5,
                     band=BandpassSpec(8.0, 24.0, "ellip", 3))
 
 
@@ -45,7 +46,7 @@ def mi_paradigm() -> Paradigm:
 def p300_paradigm() -> Paradigm:
     return Paradigm(name="p300", classes=("nontarget", "target"),
                     event_map={"nontarget": "nontarget", "target": "target"},
-                    picks=("Fz", "Cz", "Pz"), tmin_s=0.0, tmax_s=1.0,
+                    picks=P300_CHANNELS, tmin_s=0.0, tmax_s=1.0,
                     band=BandpassSpec(1.0, 10.0, "cheby1", 4, rp_db=0.5))
 
 

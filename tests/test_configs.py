@@ -10,6 +10,7 @@ from omegaconf import OmegaConf
 
 from eegnets.epochs import Paradigm
 from eegnets.models import EEGCNN
+from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
 
 pytestmark = pytest.mark.unit
@@ -39,6 +40,7 @@ def test_experiment_instantiates(experiment, compose_train, tmp_path):
     paradigm = Paradigm.from_config(cfg.data.paradigm)
     assert source.subjects == list(range(1, 11))
     assert set(paradigm.picks) <= set(source.channels)
+    assert tuple(paradigm.picks) == {"mi": MI_CHANNELS, "p300": P300_CHANNELS}[paradigm.name]
     projection = instantiate(cfg.model.projection)
     n_components = {OneVsRestCSP: lambda p: p.n_filters * len(paradigm.classes),
                     SpatialPCA: lambda p: p.n_components,

@@ -1,7 +1,8 @@
 """Channel set of the thesis and scalp positions used by the synthetic generator.
 
 The thesis records Fz, C3, C4, Cz, P3, P4, Pz, O1, O2 at 200 Hz (2.4, 2.5.1) and uses
-C3, C4, Cz, P3, P4, Pz for motor imagery, Fz, Cz, Pz for P300 and O1, O2 for SSVEP (2.4).
+C3, C4, Cz, P3, P4, Pz for motor imagery and Fz, Cz, Pz for P300 (2.4); the data configs
+(`configs/data/`) pick them, the tests check the configs against these constants.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ THESIS_CHANNELS: tuple[str, ...] = ("Fz", "C3", "C4", "Cz", "P3", "P4", "Pz", "O
 THESIS_SFREQ_HZ: float = 200.0
 MI_CHANNELS: tuple[str, ...] = ("C3", "C4", "Cz", "P3", "P4", "Pz")
 P300_CHANNELS: tuple[str, ...] = ("Fz", "Cz", "Pz")
-SSVEP_CHANNELS: tuple[str, ...] = ("O1", "O2")
 
 _TEMPLATE = "colin27_1020"  # MNE's 10-20 template head (positions in metres)
 
