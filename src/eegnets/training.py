@@ -18,6 +18,7 @@ import lightning as L
 import numpy as np
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
@@ -57,7 +58,8 @@ def run_seed(base_seed: int, subject: int, run: int) -> int:
     return int(base_seed) + 1000 * int(subject) + int(run)
 
 
-def _logger(cfg_logger: DictConfig | None, subject: int, run: int):
+def _logger(cfg_logger: DictConfig | None, subject: int, run: int) -> Logger | bool:
+    """The configured logger for one fit (``False``: none); W&B takes one run name."""
     if cfg_logger is None or not cfg_logger.get("_target_"):
         return False
     if "Wandb" in cfg_logger._target_:
