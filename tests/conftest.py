@@ -38,6 +38,7 @@ def compose_train(tmp_path) -> Callable[[list[str]], DictConfig]:
 def mi_paradigm() -> Paradigm:
     return Paradigm(name="mi", classes=("left", "right", "feet"),
                     event_map={"left": "left", "right": "right", "feet": "feet"},
+                    ignore=("fixation", "rest"),
                     picks=MI_CHANNELS, tmin_s=0.5, tmax_s=3.5,
                     band=BandpassSpec(8.0, 24.0, "ellip", 3))
 
@@ -46,6 +47,7 @@ def mi_paradigm() -> Paradigm:
 def p300_paradigm() -> Paradigm:
     return Paradigm(name="p300", classes=("nontarget", "target"),
                     event_map={"nontarget": "nontarget", "target": "target"},
+                    ignore=("fixation", "cue"),
                     picks=P300_CHANNELS, tmin_s=0.0, tmax_s=1.0,
                     band=BandpassSpec(1.0, 10.0, "cheby1", 4, rp_db=0.5))
 

@@ -65,9 +65,19 @@ def test_epoch_past_the_end_is_not_dropped_silently(raw, mi_paradigm):
 
 
 def test_unknown_annotations_are_reported(raw, mi_paradigm):
-    other = raw.copy().set_annotations(mne.Annotations([1.0], [1.0], ["T1"]))
-    with pytest.raises(ValueError, match=r"\['T1'\].*event_map"):
+    other = raw.copy().set_annotations(mne.Annotations([1.0, 5.0], [1.0, 1.0], ["T1", "left"]))
+    with pytest.raises(ValueError, match=r"\['T1'\] have no class.*data.paradigm.ignore"):
         epochs_from_raw(other, mi_paradigm, "rec")
+    only_ignored = raw.copy().set_annotations(mne.Annotations([1.0], [1.0], ["fixation"]))
+    with pytest.raises(ValueError, match=r"none of the annotations \['fixation'\]"):
+        epochs_from_raw(only_ignored, mi_paradigm, "rec")
+
+
+def test_bad_segments_and_ignored_events_do_not_count(raw, mi_paradigm):
+    marked = raw.copy()
+    marked.annotations.append(0.1, 0.2, "BAD_blink")
+    X, _ = epochs_from_raw(marked, mi_paradigm, "rec")
+    assert len(X) == 6
 
 
 def test_paradigm_validation(mi_paradigm):

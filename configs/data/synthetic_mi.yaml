@@ -2,6 +2,9 @@
 # thesis' montage at 200 Hz (2.4, 2.5.1) and training protocol (4.5.2).
 # Defaults snr=1.0, erd_depth=0.7 put a one-vs-rest CSP + LDA reference at about 81 % for
 # 3 classes (63-93 % across subjects; see README), like published decoders on real data.
+defaults:
+  - paradigm: mi
+  - _self_
 name: synthetic_mi
 source:
   _target_: eegnets.synthetic.SyntheticMotorImagery
@@ -12,23 +15,6 @@ source:
   snr: 1.0
   erd_depth: 0.7
   seed: 0            # which synthetic population; independent of the training seed
-paradigm:
-  name: mi
-  classes: [left, right, feet]
-  event_map: {left: left, right: right, feet: feet}
-  picks: [C3, C4, Cz, P3, P4, Pz]      # MI channels (2.4)
-  tmin_s: 0.5                          # window after the cue
-  tmax_s: 3.5
-  sfreq: 200.0
-  resample: false
-  band:                                # 8-24 Hz band-pass (4.3.1.1), elliptic as in 2.4.3.1
-    l_freq: 8.0
-    h_freq: 24.0
-    ftype: ellip
-    order: 3                           # scipy N=3 -> 6th-order band-pass
-    rp_db: 1.0
-    rs_db: 60.0
-    causal: true                       # same filter as online (StreamingFilter)
 subjects: null       # null: every subject of the source; or a list, e.g. [1, 2]
 split:
   protocol: session  # session (4:1, run r holds out session r mod 5) | kfold

@@ -1,6 +1,9 @@
 # Synthetic P300 oddball (eegnets.synthetic): 10 subjects x 5 sessions x 30 selections of
 # one target among 5 flashed objects, 3 repetitions, 0.5 s apart (Algorithm 3, 4.5.2).
 # Default snr=1.5 puts a shrinkage-LDA reference near 0.8 balanced accuracy.
+defaults:
+  - paradigm: p300
+  - _self_
 name: synthetic_p300
 source:
   _target_: eegnets.synthetic.SyntheticP300
@@ -13,23 +16,6 @@ source:
   latency_s: 0.36      # mean P300 latency (Table 2.6)
   snr: 1.5
   seed: 0
-paradigm:
-  name: p300
-  classes: [nontarget, target]
-  event_map: {nontarget: nontarget, target: target}
-  picks: [Fz, Cz, Pz]                  # P300 channels (2.4, 4.5.1)
-  tmin_s: 0.0
-  tmax_s: 1.0                          # the causal filter delays the P300 by ~0.1-0.2 s
-  sfreq: 200.0
-  resample: false
-  band:                                # Chebyshev type I 1-10 Hz (4.3.1.2)
-    l_freq: 1.0
-    h_freq: 10.0
-    ftype: cheby1
-    order: 4
-    rp_db: 0.5
-    rs_db: 60.0
-    causal: true
 subjects: null
 split:
   protocol: session

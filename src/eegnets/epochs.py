@@ -32,7 +32,10 @@ class Paradigm:
     """What a decoder reads from a recording.
 
     ``classes``: class names in label order. ``event_map``: annotation description -> class
-    name (descriptions not in it are ignored, e.g. ``fixation``). ``picks``: channels in the
+    name. ``ignore``: descriptions that are not epoched (``fixation``, ``rest`` when the
+    decoder has no rest class); any other description in a recording is an error, so that a
+    mistyped or unexpected event code cannot silently drop trials. MNE's own ``BAD``/``EDGE``
+    segment markers are always ignored. ``picks``: channels in the
     decoder's input order. ``tmin_s``/``tmax_s``: epoch window around each annotation onset.
     ``sfreq``: the rate the decoder expects; a recording at another rate is an error unless
     ``resample`` is true.
@@ -47,6 +50,7 @@ class Paradigm:
     band: BandpassSpec
     sfreq: float = 200.0
     resample: bool = False
+    ignore: Sequence[str] = ()
 
     def __post_init__(self) -> None:
         if self.tmax_s <= self.tmin_s:
@@ -67,6 +71,7 @@ class Paradigm:
         cfg["classes"] = tuple(cfg["classes"])
         cfg["picks"] = tuple(cfg["picks"])
         cfg["event_map"] = dict(cfg["event_map"])
+        cfg["ignore"] = tuple(cfg.get("ignore") or ())
         return cls(**cfg)
 
     @property
@@ -127,6 +132,12 @@ def epochs_from_raw(raw: mne.io.BaseRaw, paradigm: Paradigm, label: str
     """Preprocess ``raw`` and cut its labelled epochs: X (n, C, T) volts, y (n,) indices."""
     raw = check_recording(raw, paradigm, label)
     descriptions = sorted(set(raw.annotations.description))
+    unknown = [d for d in descriptions if d not in paradigm.event_map
+               and d not in paradigm.ignore and not d.upper().startswith(("BAD", "EDGE"))]
+    if unknown:
+        raise ValueError(f"{label}: annotation(s) {unknown} have no class in the event_map of "
+                         f"paradigm {paradigm.name!r} ({dict(paradigm.event_map)}); map them "
+                         "or list them in data.paradigm.ignore")
     event_id = {d: i for i, d in enumerate(paradigm.event_map) if d in descriptions}
     if not event_id:
         raise ValueError(f"{label}: none of the annotations {descriptions} is in the event_map "
