@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from eegnets.epochs import Paradigm
+from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.models import EEGCNN
 from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
@@ -74,3 +75,16 @@ def test_wandb_logger_is_offline_without_an_account(monkeypatch, tmp_path, compo
     assert train.wandb_offline() is False
     cfg = compose_train(["logger=wandb"])
     assert cfg.logger.group == "mi_csp_cnn"
+
+
+SYNTHETIC_DATA = sorted(p.stem for p in (CONFIGS / "data").glob("synthetic_*.yaml"))
+
+
+@pytest.mark.parametrize("data", SYNTHETIC_DATA)
+def test_every_synthetic_description_gives_epochs(data, compose_train):
+    cfg = compose_train([f"data={data}", "data.source.n_sessions=1",
+                         "data.source.trials_per_session=6"])
+    paradigm = Paradigm.from_config(cfg.data.paradigm)
+    epochs = load_subject_epochs(instantiate(cfg.data.source), 1, paradigm)
+    assert epochs.X.shape[1:] == (len(paradigm.picks), paradigm.n_times)
+    assert set(np.unique(epochs.y)) == set(range(len(paradigm.classes)))

@@ -9,7 +9,7 @@ from scipy import signal
 from eegnets.epochs import load_subject_epochs
 from eegnets.montage import THESIS_CHANNELS
 from eegnets.reference import csp_lda
-from eegnets.synthetic import SyntheticMotorImagery, SyntheticP300
+from eegnets.synthetic import SyntheticErrP, SyntheticMotorImagery, SyntheticP300, SyntheticSSVEP
 
 pytestmark = pytest.mark.integration
 
@@ -157,3 +157,36 @@ def test_default_difficulty_puts_csp_lda_where_documented(mi_paradigm):
         accs.append(csp_lda().fit(e.X[train], e.y[train]).score(e.X[~train], e.y[~train]))
     assert 0.65 <= np.mean(accs) <= 0.92
     assert max(accs) < 1.0
+
+
+def test_ssvep_follows_the_stimulus_and_its_harmonic():
+    gen = SyntheticSSVEP(n_subjects=1, n_sessions=1, trials_per_session=12)
+    raw = gen.load(1)[0]
+    o1, fz = THESIS_CHANNELS.index("O1"), THESIS_CHANNELS.index("Fz")
+    power = {}
+    for cls in gen.classes:
+        seg = _segments(raw, cls, 0.5, 4.0)
+        freqs, psd = signal.welch(seg, fs=200.0, nperseg=700, axis=-1)
+        power[cls] = psd.mean(axis=0)
+    at = lambda f: int(np.argmin(np.abs(freqs - f)))  # noqa: E731
+    for f, cls in zip(gen.frequencies_hz, gen.classes, strict=True):
+        others = [c for c in gen.classes if c != cls]
+        # the 10 Hz fundamental shares its bin with the ongoing alpha rhythm in every trial
+        if abs(f - gen.background.alpha_hz) > 1.5:
+            assert power[cls][o1, at(f)] > 3 * max(power[c][o1, at(f)] for c in others)
+        assert power[cls][o1, at(2 * f)] > 2 * max(power[c][o1, at(2 * f)] for c in others)
+        assert power[cls][o1, at(2 * f)] > 3 * power[cls][fz, at(2 * f)]
+
+
+def test_errp_has_ern_then_pe():
+    sessions = SyntheticErrP(n_subjects=1, n_sessions=2, trials_per_session=20).load(1)
+    err = np.concatenate([_segments(r, "error", -0.1, 0.6, 20.0) for r in sessions]).mean(0)
+    ok = np.concatenate([_segments(r, "correct", -0.1, 0.6, 20.0) for r in sessions]).mean(0)
+    diff = (err - err[:, :20].mean(1, keepdims=True)) - (ok - ok[:, :20].mean(1, keepdims=True))
+    t = np.arange(diff.shape[1]) / 200.0 - 0.1
+    fz, cz, pz = (THESIS_CHANNELS.index(c) for c in ("Fz", "Cz", "Pz"))
+    ern = (t >= 0.03) & (t <= 0.12)
+    pe = (t >= 0.2) & (t <= 0.4)
+    assert diff[cz, ern].min() < -3.0 and diff[fz, ern].min() < -1.5   # frontocentral
+    assert 0.04 <= t[ern][np.argmin(diff[cz, ern])] <= 0.11
+    assert diff[pz, pe].max() > 2.0 and diff[cz, pe].max() > 2.0
