@@ -19,16 +19,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
-from omegaconf import open_dict
 
+from eegnets.config import compose_run_config
 from eegnets.decoder import EEGDecoder
 from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.training import run_experiment
-
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _latencies_ms(decoder: EEGDecoder, X: np.ndarray, batch: int) -> np.ndarray:
@@ -52,13 +48,8 @@ def main() -> None:
     args = ap.parse_args()
 
     out = Path(tempfile.mkdtemp(prefix="bench_eeg_"))
-    with initialize_config_dir(str(CONFIGS), version_base="1.3"):
-        cfg = compose("train", return_hydra_config=True, overrides=[
-            f"experiment={args.experiment}", "runs=1", f"data.subjects=[{args.subject}]",
-            f"hydra.run.dir={out}", *args.overrides])
-    with open_dict(cfg):
-        cfg.hydra.runtime.output_dir = str(out)
-    HydraConfig.instance().set_config(cfg)
+    cfg = compose_run_config([f"experiment={args.experiment}", "runs=1",
+                              f"data.subjects=[{args.subject}]", *args.overrides], out)
     torch.set_num_threads(cfg.num_threads)
 
     t0 = time.perf_counter()

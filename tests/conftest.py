@@ -3,35 +3,21 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
 
+from eegnets.config import compose_run_config
 from eegnets.epochs import Paradigm
 from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.preprocessing import BandpassSpec
 from eegnets.synthetic import SyntheticMotorImagery, SyntheticP300
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-
 
 @pytest.fixture
 def compose_train(tmp_path) -> Callable[[list[str]], DictConfig]:
     """Compose ``configs/train.yaml`` with overrides as a run in ``tmp_path`` would see it."""
-
-    def _compose(overrides: list[str]) -> DictConfig:
-        with initialize_config_dir(str(CONFIGS), version_base="1.3"):
-            cfg = compose("train", overrides=[*overrides, f"hydra.run.dir={tmp_path}"],
-                          return_hydra_config=True)
-        with open_dict(cfg):   # what a real run sets: its output folder
-            cfg.hydra.runtime.output_dir = str(tmp_path)
-        HydraConfig.instance().set_config(cfg)
-        return cfg
-
-    return _compose
+    return lambda overrides: compose_run_config(overrides, tmp_path)
 
 
 @pytest.fixture(scope="session")

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
+from eegnets.config import CONFIGS
 from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.models import EEGCNN
 from eegnets.montage import MI_CHANNELS, P300_CHANNELS
@@ -16,7 +15,6 @@ from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
 
 pytestmark = pytest.mark.unit
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
 
 
