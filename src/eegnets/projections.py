@@ -16,6 +16,7 @@ import numpy as np
 from mne.decoding import CSP
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.decomposition import PCA
+from sklearn.utils import Tags
 
 
 def _check_epochs(X: np.ndarray, name: str) -> np.ndarray:
@@ -145,7 +146,15 @@ class IdentityProjection(SpatialProjection):
 
 
 class LogVariance(TransformerMixin, BaseEstimator):
-    """(n, L, T) projected epochs -> (n, L) log-variance features (eqs. 1.2, 2.30)."""
+    """(n, L, T) projected epochs -> (n, L) log-variance features (eqs. 1.2, 2.30).
+
+    Stateless, and tagged so: a pipeline ending in it counts as fitted once its other
+    steps are (scikit-learn checks a pipeline's last step)."""
+
+    def __sklearn_tags__(self) -> Tags:
+        tags = super().__sklearn_tags__()
+        tags.requires_fit = False
+        return tags
 
     def fit(self, X: np.ndarray, y: np.ndarray | None = None) -> LogVariance:
         return self

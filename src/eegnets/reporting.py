@@ -25,11 +25,12 @@ METRICS: tuple[tuple[str, str, str], ...] = (
 
 
 def write_csv(path: str | Path, rows: Sequence[Mapping]) -> Path:
-    """Write dict rows (same keys) to CSV atomically."""
+    """Write dict rows to CSV atomically; columns are the union of the rows' keys in order
+    of first appearance (a row without a key leaves its cell empty)."""
     if not rows:
         raise ValueError(f"no rows to write to {path}")
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
     writer.writeheader()
     writer.writerows(rows)
     return atomic_write_text(path, buf.getvalue())

@@ -1,0 +1,46 @@
+"""Within-subject evaluation of scikit-learn decoders (feature pipelines + classifiers) with
+the same protocols, metrics and timing as the CNN decoders of ``training``, so that the rows
+of the thesis' comparison tables (Tables 2.4, 2.5, 4.1) are measured alike."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from sklearn.base import BaseEstimator, clone
+
+from eegnets.epochs import SubjectEpochs
+from eegnets.metrics import confusion_matrix, scores_from_confusion
+from eegnets.splits import train_test_indices
+
+
+def _single_trial_s(estimator: BaseEstimator, X: np.ndarray, n_trials: int = 20) -> float:
+    """Median seconds for ``predict`` on one trial at a time (the CT of Table 4.2)."""
+    times = []
+    for i in range(min(n_trials, len(X))):
+        t0 = time.perf_counter()
+        estimator.predict(X[i:i + 1])
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def evaluate_estimator(make: Callable[[], BaseEstimator], epochs: SubjectEpochs,
+                       protocol: str = "session", runs: int = 5, n_folds: int = 5,
+                       seed: int = 0) -> list[dict]:
+    """Fit a fresh ``make()`` per run on the training trials, score it on the test trials;
+    one row per run with CA, TPR, FPR, kappa, training time and single-trial time."""
+    rows = []
+    for run in range(runs):
+        train, test = train_test_indices(epochs.y, epochs.session, protocol, run,
+                                         n_folds=n_folds, seed=seed)
+        est = clone(make())
+        t0 = time.perf_counter()
+        est.fit(epochs.X[train], epochs.y[train])
+        train_s = time.perf_counter() - t0
+        cm = confusion_matrix(epochs.y[test], est.predict(epochs.X[test]),
+                              len(epochs.class_names))
+        rows.append({"subject": epochs.subject, "run": run, "seed": seed,
+                     **scores_from_confusion(cm).as_dict(), "train_s": train_s,
+                     "ct_s": _single_trial_s(est, epochs.X[test])})
+    return rows

@@ -1,0 +1,98 @@
+"""SSVEP spectra, CCA and the single-peak detector on sinusoids in noise (O1, O2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eegnets.features import CCAClassifier, CCAFeatures, SinglePeakDetector, SpectralPowerFeatures
+from eegnets.features.ssvep import harmonic_grid_hz, sine_cosine_references, yule_walker_psd
+
+pytestmark = pytest.mark.unit
+FS = 200.0
+STIMULI = (7.0, 10.0, 12.0)
+
+
+def ssvep_epochs(freqs_hz, n_times=400, snr=0.5, seed=0):
+    """Two channels: a sinusoid at each epoch's frequency (0: none) plus its 2nd harmonic at
+    half amplitude, random phase, in unit white noise; ``snr`` = sinusoid amplitude."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_times) / FS
+    X = rng.standard_normal((len(freqs_hz), 2, n_times))
+    for i, f in enumerate(freqs_hz):
+        if f:
+            phase = rng.uniform(0, 2 * np.pi, size=(2, 1))
+            X[i] += snr * (np.sin(2 * np.pi * f * t + phase)
+                           + 0.5 * np.sin(4 * np.pi * f * t + 2 * phase))
+    return X
+
+
+def test_grid_and_feature_count_is_198_for_both_methods():
+    grid = harmonic_grid_hz(STIMULI, 3, 0.5, 0.1)
+    assert len(grid) == 99                     # 3 stimuli x 3 harmonics x 11 bins
+    np.testing.assert_allclose(grid[:11], np.linspace(6.5, 7.5, 11))
+    np.testing.assert_allclose(grid[-11:], np.linspace(35.5, 36.5, 11))
+    X = ssvep_epochs([10.0, 0.0, 7.0])
+    for method in ("ar", "welch"):
+        feats = SpectralPowerFeatures(FS, method=method).fit_transform(X)
+        assert feats.shape == (3, 198)
+        assert np.isfinite(feats).all()
+
+
+@pytest.mark.parametrize("method", ["ar", "welch"])
+def test_spectral_peak_at_the_stimulus(method):
+    X = ssvep_epochs([10.0] * 5 + [12.0] * 5, snr=1.0)
+    spf = SpectralPowerFeatures(FS, method=method).fit(X)
+    feats = spf.transform(X).reshape(10, 2, 99)
+    peak_hz = spf.freqs_hz_[np.argmax(feats.mean(axis=1), axis=1)]
+    np.testing.assert_allclose(peak_hz[:5], 10.0, atol=0.31)
+    np.testing.assert_allclose(peak_hz[5:], 12.0, atol=0.31)
+
+
+def test_yule_walker_psd_of_a_known_ar1_process():
+    """AR(1) y(n) = 0.5 y(n-1) + e: PSD = s2 / |1 - 0.5 e^-jw|^2 / fs."""
+    from scipy.signal import lfilter
+    e = np.random.default_rng(0).standard_normal((1, 100000))
+    y = lfilter([1.0], [1.0, -0.5], e)
+    f = np.array([1.0, 25.0, 50.0, 99.0])
+    psd = yule_walker_psd(y, f, FS, order=1)[0]
+    expected = 1.0 / np.abs(1 - 0.5 * np.exp(-2j * np.pi * f / FS)) ** 2 / FS
+    np.testing.assert_allclose(psd, expected, rtol=0.03)
+
+
+def test_references_are_sines_and_cosines_of_the_harmonics():
+    ref = sine_cosine_references(10.0, 2, 200, FS)
+    assert ref.shape == (4, 200)
+    t = np.arange(1, 201) / FS
+    np.testing.assert_allclose(ref[0], np.sin(2 * np.pi * 10 * t), atol=1e-12)
+    np.testing.assert_allclose(ref[3], np.cos(2 * np.pi * 20 * t), atol=1e-12)
+
+
+def test_cca_picks_the_stimulus_frequency_in_noise():
+    freqs = [7.0, 10.0, 12.0] * 6
+    X = ssvep_epochs(freqs, snr=0.4, seed=1)
+    y = np.array([STIMULI.index(f) for f in freqs])
+    rho = CCAFeatures(FS).fit_transform(X)
+    assert rho.shape == (18, 3) and ((rho >= 0) & (rho <= 1)).all()
+    clf = CCAClassifier(FS).fit(X, y)
+    assert clf.score(X, y) > 0.9
+    with pytest.raises(ValueError, match="maps labels to stimulus_hz"):
+        CCAClassifier(FS).fit(X[:12], y[:12] % 2)
+
+
+def test_single_peak_detector_detects_and_rejects():
+    freqs = [7.0, 10.0, 12.0] * 6
+    y = np.array([STIMULI.index(f) for f in freqs])
+    X = ssvep_epochs(freqs, snr=0.8, seed=2)
+    det = SinglePeakDetector(FS).fit(X, y)
+    assert np.mean(det.predict(X) == y) > 0.9
+    noise = ssvep_epochs([0.0] * 30, seed=3)
+    assert np.mean(det.predict(noise) == -1) > 0.6       # no single dominant peak
+
+
+def test_spectral_features_argument_errors():
+    X = ssvep_epochs([7.0])
+    with pytest.raises(ValueError, match="method must be one of 'ar', 'welch', got 'fft'"):
+        SpectralPowerFeatures(FS, method="fft").fit(X)
+    with pytest.raises(ValueError, match="Nyquist"):
+        SpectralPowerFeatures(60.0).fit(X)
