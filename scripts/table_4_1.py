@@ -24,17 +24,14 @@ from pathlib import Path
 import numpy as np
 from hydra.utils import instantiate
 from sklearn.base import BaseEstimator
-from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import StandardScaler
-from sklearn.svm import SVC
 from tqdm.auto import tqdm
 
+from eegnets.classifiers import make_classifier
 from eegnets.config import compose_run_config
 from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.evaluation import evaluate_estimator
 from eegnets.features.samples import DecimatedSamples
-from eegnets.features.selection import SWLDA
 from eegnets.io import atomic_write_text
 from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import write_csv
@@ -55,37 +52,35 @@ class Row:
     experiment: str | None = None
 
 
-def _csp(clf: BaseEstimator) -> Callable[[], BaseEstimator]:
-    return lambda: make_pipeline(OneVsRestCSP(n_filters=2), LogVariance(), StandardScaler(), clf)
+def _csp(name: str, **params) -> Callable[[], BaseEstimator]:
+    """One-vs-rest CSP log-variance features (eqs. 4.1, 2.30) + a registry classifier."""
+    return lambda: make_pipeline(OneVsRestCSP(n_filters=2), LogVariance(),
+                                 make_classifier(name, **params))
 
 
-def _samples(clf: BaseEstimator) -> Callable[[], BaseEstimator]:
-    return lambda: make_pipeline(DecimatedSamples(step=5), StandardScaler(), clf)
-
-
-def _mlp() -> MLPClassifier:
-    return MLPClassifier(hidden_layer_sizes=(32,), max_iter=1000, random_state=0)
+def _samples(name: str, **params) -> Callable[[], BaseEstimator]:
+    """Decimated 1-10 Hz samples of Fz/Cz/Pz + a registry classifier."""
+    return lambda: make_pipeline(DecimatedSamples(step=5), make_classifier(name, **params))
 
 
 ROWS = (
-    Row("MI", "LSVM", (85.80, 0.85, 0.07, 0.83), make=_csp(SVC(kernel="linear"))),
-    Row("MI", "KSVM-RBF", (87.55, 0.86, 0.06, 0.86), make=_csp(SVC(kernel="rbf"))),
-    Row("MI", "IT2FS", (90.54, 0.88, 0.06, 0.88)),
-    Row("MI", "GT2FS", (90.65, 0.89, 0.04, 0.87)),
-    Row("MI", "BPNN", (89.82, 0.86, 0.08, 0.82), make=_csp(_mlp())),
+    Row("MI", "LSVM", (85.80, 0.85, 0.07, 0.83), make=_csp("lsvm")),
+    Row("MI", "KSVM-RBF", (87.55, 0.86, 0.06, 0.86), make=_csp("rbf_svm")),
+    Row("MI", "IT2FS", (90.54, 0.88, 0.06, 0.88), make=_csp("it2fs")),
+    Row("MI", "GT2FS", (90.65, 0.89, 0.04, 0.87), make=_csp("gt2fs")),
+    Row("MI", "BPNN", (89.82, 0.86, 0.08, 0.82), make=_csp("mlp")),
     Row("MI", "CNN", (92.26, 0.92, 0.04, 0.89), experiment="mi_cnn"),
     Row("MI", "STFT + CNN", (94.32, 0.94, 0.05, 0.90)),
     Row("MI", "DWT + CNN", (94.75, 0.95, 0.04, 0.90)),
     Row("MI", "CSP + CNN", (95.58, 0.96, 0.05, 0.91), experiment="mi_csp_cnn"),
-    Row("P300", "SWLDA", (90.23, 0.84, 0.07, 0.83),
-        make=lambda: make_pipeline(DecimatedSamples(step=5), SWLDA())),
-    Row("P300", "LSVM", (90.81, 0.86, 0.05, 0.86),
-        make=_samples(SVC(kernel="linear", class_weight="balanced"))),
-    Row("P300", "KSVM-RBF", (92.56, 0.90, 0.05, 0.88),
-        make=_samples(SVC(kernel="rbf", class_weight="balanced"))),
-    Row("P300", "BPNN", (89.80, 0.84, 0.04, 0.86), make=_samples(_mlp())),
+    Row("P300", "SWLDA", (90.23, 0.84, 0.07, 0.83), make=_samples("swlda", scale=False)),
+    Row("P300", "LSVM", (90.81, 0.86, 0.05, 0.86), make=_samples("lsvm",
+                                                                 class_weight="balanced")),
+    Row("P300", "KSVM-RBF", (92.56, 0.90, 0.05, 0.88), make=_samples("rbf_svm",
+                                                                     class_weight="balanced")),
+    Row("P300", "BPNN", (89.80, 0.84, 0.04, 0.86), make=_samples("mlp")),
     Row("P300", "CNN", (93.95, 0.90, 0.04, 0.90), experiment="p300_cnn"),
-    Row("P300", "ICA + CNN", (95.12, 0.91, 0.04, 0.90)),
+    Row("P300", "ICA + CNN", (95.12, 0.91, 0.04, 0.90), experiment="p300_ica_cnn"),
     Row("P300", "MRMR + CNN", (94.05, 0.90, 0.03, 0.89)),
     Row("P300", "PCA + CNN", (96.30, 0.91, 0.03, 0.90), experiment="p300_pca_cnn"),
 )

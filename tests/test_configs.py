@@ -9,6 +9,7 @@ from omegaconf import OmegaConf
 
 from eegnets.config import CONFIGS
 from eegnets.epochs import Paradigm, load_subject_epochs
+from eegnets.features.ica import ICAProjection
 from eegnets.models import EEGCNN
 from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
@@ -19,7 +20,7 @@ EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
 
 
 def test_all_expected_experiments_exist():
-    assert {"mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn"} <= set(EXPERIMENTS)
+    assert {"mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn", "p300_ica_cnn"} <= set(EXPERIMENTS)
 
 
 def test_default_is_mi_csp_cnn(compose_train):
@@ -43,7 +44,9 @@ def test_experiment_instantiates(experiment, compose_train, tmp_path):
     projection = instantiate(cfg.model.projection)
     n_components = {OneVsRestCSP: lambda p: p.n_filters * len(paradigm.classes),
                     SpatialPCA: lambda p: p.n_components,
-                    IdentityProjection: lambda p: len(paradigm.picks)}[type(projection)](projection)
+                    IdentityProjection: lambda p: len(paradigm.picks),
+                    ICAProjection: lambda p: p.n_components or len(paradigm.picks),
+                    }[type(projection)](projection)
     net = EEGCNN(n_components, len(paradigm.classes), paradigm.n_times,
                  **OmegaConf.to_container(cfg.model.net))
     assert net.n_outputs == (3 if paradigm.name == "mi" else 2)
