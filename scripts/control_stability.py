@@ -1,0 +1,240 @@
+"""Stability study of section 2.3.3 and the non-linear laws of section 5.2.
+
+Writes: stable K ranges for every (n, T, lambda) (gain_ranges.csv), the block-diagram readings
+checked against the quoted 0 < K < 23.56 (readings.csv), lambda maximising K/Ts (best_lambda.csv),
+root contours (Figs. 2.8, 2.10-2.18), the K/Ts surface (Fig. 2.9), the inner-loop step response
+(Fig. 2.7), the eq. 2.3 velocity profile against eq. 2.17's impulse-train response, and the
+chapter-5 phase plane with its describing-function prediction (nonlinear.csv).
+Usage: python scripts/control_stability.py [--out outputs/control/stability]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import control as ct
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from system.control.brain_controller import (  # noqa: E402
+    BrainControllerParams,
+    mental_tf,
+    velocity_profile,
+)
+from system.control.nonlinear import (  # noqa: E402
+    relay_deadzone_law,
+    relay_limit_cycle,
+    saturation_law,
+    saturation_slope_limit,
+    simulate_law,
+)
+from system.control.plant import inner_loop_tf  # noqa: E402
+from system.control.reporting import write_csv  # noqa: E402
+from system.control.stability import (  # noqa: E402
+    best_decay,
+    block_diagram_readings,
+    k_over_ts,
+    root_contour,
+    stable_gain_range,
+)
+
+NS, TS = (1, 3, 5), (1.0, 2.0, 3.0)
+DECAYS = np.round(np.linspace(0.1, 3.0, 30), 3)
+THESIS_EXAMPLE_K = 23.56  # section 2.3.3, n=3, T=1, lambda=0.5
+PERCEPTION_DELAY_S = 0.367 + 0.108  # Table 2.6 mean P300 latency + Table 2.5 P300 CT
+
+
+def save(fig: plt.Figure, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def gain_ranges(out: Path) -> list[dict]:
+    rows = [
+        {
+            "n": n,
+            "T_s": t,
+            "lambda": lam,
+            "K_max": round(stable_gain_range(BrainControllerParams(n, t, lam)), 3),
+        }
+        for n in NS
+        for t in TS
+        for lam in (0.1, 0.5, 1.0, 2.0, 3.0)
+    ]
+    write_csv(out / "gain_ranges.csv", rows)
+    return rows
+
+
+def root_contours(out: Path) -> None:
+    """Closed-loop poles as lambda grows, at K = 5 (inside every stable range of the grid)."""
+    fig, axes = plt.subplots(3, 3, figsize=(12, 11), layout="constrained")
+    for i, n in enumerate(NS):
+        for j, t in enumerate(TS):
+            poles = root_contour(BrainControllerParams(n, t, 0.1), DECAYS, gain_k=5.0)
+            ax = axes[i, j]
+            sc = ax.scatter(
+                poles.real.ravel(),
+                poles.imag.ravel(),
+                s=6,
+                c=np.repeat(DECAYS, poles.shape[1]),
+                cmap="viridis",
+            )
+            ax.axvline(0, color="k", lw=0.5)
+            ax.set_xlim(-8, 1)
+            ax.set_title(f"n={n}, T={t:g} s (K=5)")
+            ax.set_xlabel("Re")
+            ax.set_ylabel("Im")
+    fig.colorbar(sc, ax=axes, label="lambda (1/s)", shrink=0.6)
+    fig.savefig(out / "root_contours.png", dpi=120)
+    plt.close(fig)
+
+
+def k_over_ts_surface(out: Path) -> list[dict]:
+    n_grid = np.arange(1, 6)
+    rows = []
+    fig = plt.figure(figsize=(15, 4.5))
+    for j, t in enumerate(TS):
+        z = np.array(
+            [
+                [k_over_ts(BrainControllerParams(int(n), t, lam))[2] for lam in DECAYS]
+                for n in n_grid
+            ]
+        )
+        ax = fig.add_subplot(1, 3, j + 1, projection="3d")
+        lam_m, n_m = np.meshgrid(DECAYS, n_grid)
+        ax.plot_surface(lam_m, n_m, z, cmap="viridis")
+        ax.set_xlabel("lambda")
+        ax.set_ylabel("n")
+        ax.set_zlabel("K/Ts")
+        ax.set_title(f"T = {t:g} s")
+        for n in NS:
+            lam, ratios = best_decay(n, t, DECAYS)
+            rows.append({"n": n, "T_s": t, "lambda_star": lam, "K_over_Ts": round(ratios.max(), 4)})
+    save(fig, out / "k_over_ts_surface.png")
+    write_csv(out / "best_lambda.csv", rows)
+    return rows
+
+
+def inner_step_and_profiles(out: Path) -> None:
+    t = np.linspace(0, 3, 601)
+    resp = ct.step_response(inner_loop_tf(), T=t)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    axes[0].plot(resp.time, resp.outputs)
+    axes[0].set_title("Inner velocity loop step response (Fig. 2.7)")
+    axes[0].set_xlabel("time (s)")
+    p = BrainControllerParams(3, 1.0, 0.5)
+    tt = np.linspace(0, 4, 4001)
+    axes[1].plot(tt, velocity_profile(tt, 1.0, p), label="eq. 2.3 / Algorithm 1")
+    # eq. 2.17 driven by the P300 impulse train of eq. 2.6 (impulses as unit-area pulses)
+    x = np.zeros_like(tt)
+    for k in range(1, p.n + 1):
+        x[np.searchsorted(tt, (k - 1) * p.t1_s)] = (-1) ** k / (tt[1] - tt[0])
+    y = ct.forced_response(mental_tf(1.0, p), T=tt, U=x).outputs
+    axes[1].plot(tt, y, "--", label="G(s) of eq. 2.17, impulse-train input")
+    axes[1].set_title("Velocity profile, n=3, T=1 s, lambda=0.5, v0=1")
+    axes[1].set_xlabel("time (s)")
+    axes[1].legend()
+    save(fig, out / "step_and_velocity_profile.png")
+
+
+def nonlinear_study(out: Path) -> list[dict]:
+    rows = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for gain, dz in ((0.2, 0.05), (0.5, 0.05), (1.0, 0.05)):
+        tr = simulate_law(relay_deadzone_law(gain, dz), 1.0, PERCEPTION_DELAY_S, 40.0)
+        lc = relay_limit_cycle(gain, dz, PERCEPTION_DELAY_S)
+        tail = tr.error_rad[-1500:]
+        rows.append(
+            {
+                "law": "relay+deadzone (5.1-5.3)",
+                "K": gain,
+                "delta": dz,
+                "alpha": "",
+                "predicted_oscillation": lc.oscillates,
+                "predicted_amplitude_rad": round(lc.amplitude_rad, 4),
+                "simulated_amplitude_rad": round((tail.max() - tail.min()) / 2, 4),
+            }
+        )
+        axes[0].plot(tr.error_rad, tr.error_rate_rad_s, lw=0.8, label=f"K={gain}, delta={dz}")
+    alpha_max = saturation_slope_limit(PERCEPTION_DELAY_S)
+    for alpha in (0.5 * alpha_max, 1.2 * alpha_max):
+        tr = simulate_law(saturation_law(alpha, 0.5, 0.2), 1.0, PERCEPTION_DELAY_S, 40.0)
+        tail = tr.error_rad[-1500:]
+        rows.append(
+            {
+                "law": "saturation (5.4-5.6)",
+                "K": 0.5,
+                "delta": 0.2,
+                "alpha": round(alpha, 3),
+                "predicted_oscillation": alpha > alpha_max,
+                "predicted_amplitude_rad": "",
+                "simulated_amplitude_rad": round((tail.max() - tail.min()) / 2, 4),
+            }
+        )
+        axes[1].plot(tr.error_rad, tr.error_rate_rad_s, lw=0.8, label=f"alpha={alpha:.2f}")
+    for ax, title in zip(
+        axes,
+        ("Law 1: relay with dead zone", f"Law 2: saturation, alpha_max={alpha_max:.2f}"),
+        strict=True,
+    ):
+        ax.set_xlabel("error e (rad)")
+        ax.set_ylabel("de/dt (rad/s)")
+        ax.set_title(f"{title}, delay {PERCEPTION_DELAY_S:.3f} s")
+        ax.legend()
+    save(fig, out / "phase_plane.png")
+    write_csv(out / "nonlinear.csv", rows)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", type=Path, default=Path("outputs/control/stability"))
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    example = BrainControllerParams(3, 1.0, 0.5)
+    readings = [
+        {"reading": k, "K_max": round(v, 3), "thesis_K_max": THESIS_EXAMPLE_K}
+        for k, v in block_diagram_readings(example).items()
+    ]
+    write_csv(args.out / "readings.csv", readings)
+    ranges = gain_ranges(args.out)
+    root_contours(args.out)
+    best = k_over_ts_surface(args.out)
+    inner_step_and_profiles(args.out)
+    nonlin = nonlinear_study(args.out)
+    print("## Stable range 0 < K < K_max, n=3, T=1, lambda=0.5 (thesis: 23.56)\n")
+    print("| reading of Fig. 2.6 | K_max | thesis |\n|---|---|---|")
+    for r in readings:
+        print(f"| {r['reading']} | {r['K_max']} | {r['thesis_K_max']} |")
+    print(
+        "\n## K_max over (n, T, lambda)\n\n| n | T s | "
+        + " | ".join(f"lambda={lam}" for lam in (0.1, 0.5, 1.0, 2.0, 3.0))
+        + " |\n|---|---|---|---|---|---|---|"
+    )
+    for n in NS:
+        for t in TS:
+            ks = [r["K_max"] for r in ranges if r["n"] == n and r["T_s"] == t]
+            print(f"| {n} | {t:g} | " + " | ".join(str(k) for k in ks) + " |")
+    print(
+        "\n## lambda maximising K/Ts (v0 = 2.5)\n\n| n | T s | lambda* | K/Ts |\n|---|---|---|---|"
+    )
+    for r in best:
+        print(f"| {r['n']} | {r['T_s']:g} | {r['lambda_star']} | {r['K_over_Ts']} |")
+    print("\n## Chapter 5 laws: describing function vs simulation\n")
+    print("| law | K | delta | alpha | DF predicts oscillation | DF amplitude | simulated |")
+    print("|---|---|---|---|---|---|---|")
+    for r in nonlin:
+        print(
+            f"| {r['law']} | {r['K']} | {r['delta']} | {r['alpha']} | "
+            f"{r['predicted_oscillation']} | {r['predicted_amplitude_rad']} | "
+            f"{r['simulated_amplitude_rad']} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Table 3.5: MI, MI+SSVEP, MI+P300, MI+ErrP, MI+P300+SSVEP (chapter 2) and the fuzzy scheme.
+
+Also writes the fuzzy membership functions (Figs. 3.3-3.4) and the control surface.
+Usage: python scripts/control_table_3_5.py [--trials 150] [--seed 0] [--decay 1.5] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from system.control.fuzzy import MamdaniController, landmark_offsets_rad, sugeno_displacement_rad
+from system.control.reporting import base_parser, decoders_from_args, run_scheme_table
+from system.control.simulation import SchemeParams
+
+KEYS = ("SR_pct", "SSE_pct", "Mp_pct", "Ts_s")
+THESIS = {  # Table 3.5 of the thesis
+    "MI": (76.2, 6.22, 6.2, 18),
+    "MI+SSVEP": (88.5, 6.09, 5.9, 15),
+    "MI+P300": (84.3, 3.21, 4.5, 13),
+    "MI+ErrP": (85.8, 2.1, 4.9, 16),
+    "MI+P300+SSVEP (chapter 2)": (90.2, 0.31, 4.2, 20),
+    "Fuzzy (proposed, chapter 3)": (92.1, 0.15, 4.1, 6),
+}
+
+
+def plot_fuzzy(path) -> None:
+    """Membership functions of error and displacement and the input-output map."""
+    c = MamdaniController()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for name, mf in c.error_sets.items():
+        axes[0].plot(c.universe, mf(c.universe), label=name)
+    for x in landmark_offsets_rad():
+        axes[0].axvline(x, color="grey", lw=0.5)
+    axes[0].set_xlabel("error / displacement (rad); grey: landmark LEDs")
+    axes[0].set_ylabel("membership")
+    axes[0].legend()
+    e = np.linspace(-c.limit_rad, c.limit_rad, 241)
+    axes[1].plot(e, [c.displacement_rad(x) for x in e], label="Mamdani (min-max, CoG)")
+    axes[1].plot(e, [sugeno_displacement_rad(c, x) for x in e], "--", label="Takagi-Sugeno (5.2)")
+    axes[1].plot(e, e, ":", color="k", label="identity")
+    axes[1].set_xlabel("estimated error (rad)")
+    axes[1].set_ylabel("angular displacement (rad)")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = base_parser(__doc__, "outputs/control/table_3_5", default_trials=150)
+    ap.add_argument("--decay", type=float, default=1.5, help="lambda (1/s) of chapter 2's scheme")
+    ap.add_argument(
+        "--baseline-reach-s",
+        type=float,
+        default=6.0,
+        help="nominal time for the constant-speed schemes to reach the target",
+    )
+    args = ap.parse_args()
+    if args.baseline_reach_s <= 0:
+        raise SystemExit(f"--baseline-reach-s must be > 0, got {args.baseline_reach_s}")
+    baseline = SchemeParams(interval_s=args.baseline_reach_s)
+    cases = [
+        ("MI", "mi_only", baseline),
+        ("MI+SSVEP", "mi_ssvep", baseline),
+        ("MI+P300", "mi_p300", baseline),
+        ("MI+ErrP", "mi_errp", baseline),
+        ("MI+P300+SSVEP (chapter 2)", "proposed", SchemeParams(3, 2.0, args.decay)),
+        ("Fuzzy (proposed, chapter 3)", "fuzzy", baseline),
+    ]
+    refs = [dict(zip(KEYS, THESIS[label], strict=True)) for label, _, _ in cases]
+    run_scheme_table(
+        args,
+        decoders_from_args(args),
+        [(*c, r) for c, r in zip(cases, refs, strict=True)],
+        "table_3_5",
+    )
+    plot_fuzzy(args.out / "fuzzy_membership.png")
+
+
+if __name__ == "__main__":
+    main()

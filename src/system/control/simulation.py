@@ -1,0 +1,493 @@
+"""Closed-loop simulation of the brain-actuated 3-link positioning task (sections 2.2, 2.5.3, 3.4).
+
+Each link runs the inner velocity loop of eq. 2.20 plus an integrator (Fig. 2.6), stepped at
+``dt_s`` from its zero-order-hold discretisation. A *scheme* turns decoder events into the
+velocity reference; decoders are the stochastic models of ``decoders``. The user:
+
+* selects a link by SSVEP (Table 2.2) and starts it by MI towards the target (Table 2.3);
+* releases a P300/ErrP whenever the link is commanded away from the target, i.e. at each zero
+  crossing of the positional error (eq. 2.2); a missed event is re-released one decoder window
+  later while the link keeps moving away;
+* stops attending after ``n`` detected events (Algorithm 1 / eq. 2.3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import control as ct
+import numpy as np
+
+from system.control.decoders import (
+    DecoderModel,
+    errp_default,
+    mi_default,
+    p300_default,
+    ssvep_default,
+)
+from system.control.fuzzy import MamdaniController, landmark_offsets_rad
+from system.control.metrics import TraceMetrics, mean_ci, proportion_ci, trace_metrics
+from system.control.plant import inner_loop_tf
+
+# Velocity DC gain of the inner loop, 30/35 = 0.857 (eq. 2.20): speed set-points are divided by
+# it so that a commanded speed is the link's steady speed.
+INNER_DC_GAIN = float(inner_loop_tf().dcgain())
+# Mean time lag of G_in (-G_in'(0)/G_in(0), 0.114 s): distance a link coasts after its speed
+# reference drops to zero, per unit of steady speed.
+_NUM, _DEN = inner_loop_tf().num[0][0], inner_loop_tf().den[0][0]
+INNER_LAG_S = float(_DEN[-2] / _DEN[-1] - _NUM[-2] / _NUM[-1])
+LINK_LED_HZ = {1: 7.0, 2: 10.0, 3: 12.0}  # Table 2.2
+
+
+@dataclass(frozen=True)
+class Decoders:
+    """The four decoder models of the loop (defaults: Tables 2.5, 2.6, 3.1)."""
+
+    ssvep: DecoderModel = field(default_factory=ssvep_default)
+    mi: DecoderModel = field(default_factory=mi_default)
+    p300: DecoderModel = field(default_factory=p300_default)
+    errp: DecoderModel = field(default_factory=errp_default)
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Simulation settings; the reaction time and target range are our assumptions."""
+
+    dt_s: float = 0.01
+    max_time_s: float = 60.0
+    hold_s: float = 2.0  # time simulated after the scheme finished, to read the final position
+    reaction_mean_s: float = 0.5  # simulated user reaction time (not given in the thesis)
+    reaction_sd_s: float = 0.1
+    min_target_rad: float = 0.3
+    max_target_rad: float = 1.2
+    n_links: int = 3
+
+    def __post_init__(self) -> None:
+        if self.dt_s <= 0 or self.dt_s > 0.1:
+            raise ValueError(f"dt_s must be in (0, 0.1], got {self.dt_s}")
+        if not 0 < self.min_target_rad <= self.max_target_rad:
+            raise ValueError(
+                f"need 0 < min_target_rad <= max_target_rad, got {self.min_target_rad}, "
+                f"{self.max_target_rad}"
+            )
+        if self.n_links < 1:
+            raise ValueError(f"n_links must be >= 1, got {self.n_links}")
+
+    def reaction_s(self, rng: np.random.Generator) -> float:
+        return max(rng.normal(self.reaction_mean_s, self.reaction_sd_s), 0.05)
+
+
+class LinkDynamics:
+    """One joint: discretised inner loop G_in (eq. 2.20) followed by an integrator."""
+
+    def __init__(self, dt_s: float) -> None:
+        sys_d = ct.c2d(ct.ss(inner_loop_tf()), dt_s, method="zoh")
+        self.a, self.b = np.asarray(sys_d.A), np.asarray(sys_d.B).ravel()
+        self.c, self.d = np.asarray(sys_d.C).ravel(), float(np.asarray(sys_d.D).item())
+        self.dt_s = dt_s
+        self.reset()
+
+    def reset(self, position_rad: float = 0.0) -> None:
+        self.x = np.zeros(self.a.shape[0])
+        self.position_rad = position_rad
+        self.velocity_rad_s = 0.0
+
+    def step(self, v_ref_rad_s: float) -> float:
+        """Advance one sample with a held velocity reference; returns the link angle."""
+        self.velocity_rad_s = float(self.c @ self.x + self.d * v_ref_rad_s)
+        self.x = self.a @ self.x + self.b * v_ref_rad_s
+        self.position_rad += self.velocity_rad_s * self.dt_s
+        return self.position_rad
+
+
+class EventDetector:
+    """P300/ErrP released while the link is commanded away from the target, as decoded."""
+
+    def __init__(self, decoder: DecoderModel, rng: np.random.Generator) -> None:
+        self.decoder, self.rng = decoder, rng
+        self.due_s: float | None = None
+        self.will_detect = False
+
+    def update(self, t_s: float, dt_s: float, away: bool) -> bool:
+        """True when the decoder reports an event at ``t_s`` (true or false positive)."""
+        if not away:
+            self.due_s = None
+            return self.decoder.false_alarm(self.rng, dt_s)  # link moving towards the target
+        if self.due_s is None:
+            self.due_s = t_s + self.decoder.detection_delay_s(self.rng)
+            self.will_detect = self.decoder.detects(self.rng)
+        if t_s < self.due_s:
+            return False
+        if self.will_detect:
+            self.due_s = None
+            return True
+        self.due_s = t_s + self.decoder.window_s  # missed: released again one window later
+        self.will_detect = self.decoder.detects(self.rng)
+        return False
+
+
+def _attempts_delay_s(decoder: DecoderModel, rng: np.random.Generator) -> float:
+    """Time to a correct windowed decision: geometric number of windows of (window + CT)."""
+    return float(rng.geometric(max(decoder.tpr, 1e-6)) * (decoder.window_s + decoder.compute_s))
+
+
+@dataclass
+class Episode:
+    """One link movement: sampled trace and the times of decoded events."""
+
+    t_s: np.ndarray
+    position_rad: np.ndarray
+    velocity_ref_rad_s: np.ndarray
+    target_rad: float
+    events_s: list[float]
+    link: int = 1  # which link (1-3) SSVEP selected, Table 2.2
+
+    def metrics(self) -> TraceMetrics:
+        return trace_metrics(self.t_s, self.position_rad, 0.0, self.target_rad)
+
+
+class Controller:
+    """Base class for the schemes' event-driven speed laws; subclasses implement ``command``."""
+
+    done: bool = False
+
+    def command(self, t_s: float, error_rad: float) -> float:
+        raise NotImplementedError
+
+
+def simulate_link(
+    controller: Controller,
+    target_rad: float,
+    cfg: TaskConfig,
+    start_delay_s: float,
+    dynamics: LinkDynamics,
+) -> Episode:
+    """Run one link from 0 rad towards ``target_rad``; the controller acts after the delay."""
+    dynamics.reset(0.0)
+    n_max = int(round(cfg.max_time_s / cfg.dt_s))
+    t = np.arange(n_max) * cfg.dt_s
+    pos = np.zeros(n_max)
+    vref = np.zeros(n_max)
+    end = n_max
+    done_at: float | None = None
+    for i in range(n_max):
+        err = target_rad - dynamics.position_rad  # eq. 2.2
+        v = 0.0 if t[i] < start_delay_s else controller.command(t[i], err)
+        vref[i] = v
+        pos[i] = dynamics.step(v)
+        if controller.done and done_at is None:
+            done_at = t[i]
+        if done_at is not None and t[i] >= done_at + cfg.hold_s:
+            end = i + 1
+            break
+    events = getattr(controller, "events_s", [])
+    return Episode(t[:end], pos[:end], vref[:end], target_rad, list(events))
+
+
+class ProposedController(Controller):
+    """Algorithm 1 / eq. 2.3: speed v0 e^(-lambda t), reversed at each P300, zero after n."""
+
+    def __init__(
+        self,
+        target_rad: float,
+        n: int,
+        decay_per_s: float,
+        interval_s: float,
+        detector: EventDetector,
+        dt_s: float,
+    ) -> None:
+        if n < 1:
+            raise ValueError(f"n must be >= 1, got {n}")
+        self.n, self.lam, self.det, self.dt_s = n, decay_per_s, detector, dt_s
+        # v0 chosen so that the first crossing is nominally T after motion onset:
+        # G_in(0) int_0^T v0 e^(-lambda t) dt = |target|.
+        d = abs(target_rad) / INNER_DC_GAIN
+        self.v0 = (
+            d * decay_per_s / -np.expm1(-decay_per_s * interval_s)
+            if decay_per_s > 0
+            else d / interval_s
+        )
+        self.sign = float(np.sign(target_rad))
+        self.t0: float | None = None
+        self.events_s: list[float] = []
+
+    def command(self, t_s: float, error_rad: float) -> float:
+        if self.done:
+            return 0.0
+        self.t0 = t_s if self.t0 is None else self.t0
+        v = self.sign * self.v0 * np.exp(-self.lam * (t_s - self.t0))
+        if self.det.update(t_s, self.dt_s, away=v * error_rad < 0):
+            self.events_s.append(t_s)
+            self.sign = -self.sign
+            if len(self.events_s) >= self.n:
+                self.done = True
+                return 0.0
+            v = -v
+        return float(v)
+
+
+class StopAndCorrectController(Controller):
+    """Constant-speed MI motion stopped by a decoded event, then a correction phase.
+
+    ``correction`` is one of:
+      * "mi": the user re-issues MI towards the target at half the previous speed, stopped by the
+        same detector, until the error is within ``user_tolerance`` or after ``max_moves``;
+      * "offset": a fixed turn back by the expected overshoot, speed x (detector's mean delay +
+        inner-loop lag) (MI+ErrP of [19]);
+      * "fuzzy": SSVEP reads the nearest landmark, the Mamdani controller (3.4.1) gives the
+        displacement, repeated until the target landmark is read (chapter 3).
+    """
+
+    def __init__(
+        self,
+        target_rad: float,
+        interval_s: float,
+        detector: EventDetector,
+        correction: str,
+        cfg: TaskConfig,
+        decoders: Decoders,
+        rng: np.random.Generator,
+        fuzzy: MamdaniController | None = None,
+        max_moves: int = 4,
+        user_tolerance: float = 0.01,
+    ) -> None:
+        if correction not in ("mi", "offset", "fuzzy"):
+            raise ValueError(f"correction must be mi, offset or fuzzy, got {correction!r}")
+        self.target_rad, self.det, self.correction = target_rad, detector, correction
+        self.cfg, self.dec, self.rng = cfg, decoders, rng
+        self.fuzzy = fuzzy or MamdaniController()
+        self.speed = abs(target_rad) / interval_s / INNER_DC_GAIN
+        self.max_moves, self.user_tolerance = max_moves, user_tolerance
+        self.moves = 0
+        self.events_s: list[float] = []
+        self.velocity = float(np.sign(target_rad)) * self.speed
+        self.wait_until: float | None = None
+        self.pending: Callable[[float, float], None] | None = None
+        self.move_until: float | None = None
+        self.velocity_before_stop = self.velocity
+
+    def _schedule(self, at_s: float, action: Callable[[float, float], None]) -> None:
+        self.wait_until, self.pending = at_s, action
+
+    def _start_mi(self, t_s: float, error_rad: float) -> None:
+        self.velocity = float(np.sign(error_rad)) * self.speed * 0.5**self.moves
+
+    def _start_move(self, t_s: float, displacement_rad: float, speed: float) -> None:
+        if displacement_rad == 0:
+            self.done = True
+            return
+        self.velocity = float(np.sign(displacement_rad)) * speed
+        self.move_until = t_s + abs(displacement_rad) / (speed * INNER_DC_GAIN)
+
+    def _read_landmark(self, t_s: float, error_rad: float) -> None:
+        landmarks = landmark_offsets_rad()
+        k = int(np.argmin(np.abs(landmarks - (-error_rad))))  # nearest landmark to the link
+        if not self.dec.ssvep.detects(self.rng):  # misread: a neighbouring LED
+            k = int(np.clip(k + self.rng.choice([-1, 1]), 0, landmarks.size - 1))
+        estimate = -float(landmarks[k])
+        if estimate == 0.0 or self.moves >= self.max_moves:
+            self.done = True
+            return
+        self.moves += 1
+        self._start_move(t_s, self.fuzzy.displacement_rad(estimate), self.speed / 2)
+
+    def _after_stop(self, t_s: float, error_rad: float) -> None:
+        if self.correction == "offset":
+            dec = self.det.decoder  # expected overshoot: steady speed x (mean delay + coasting)
+            delay_s = dec.latency_mean_s + dec.compute_s + INNER_LAG_S
+            offset = self.speed * INNER_DC_GAIN * delay_s
+            self._start_move(t_s, -float(np.sign(self.velocity_before_stop)) * offset, self.speed)
+        elif self.correction == "fuzzy":
+            delay = (
+                self.cfg.reaction_s(self.rng) + self.dec.ssvep.window_s + (self.dec.ssvep.compute_s)
+            )
+            self._schedule(t_s + delay, self._read_landmark)
+        elif abs(error_rad) <= self.user_tolerance * abs(self.target_rad) or (
+            self.moves >= self.max_moves
+        ):
+            self.done = True
+        else:
+            self.moves += 1
+            delay = self.cfg.reaction_s(self.rng) + _attempts_delay_s(self.dec.mi, self.rng)
+            self._schedule(t_s + delay, self._start_mi)
+
+    def command(self, t_s: float, error_rad: float) -> float:
+        if self.done:
+            return 0.0
+        if self.wait_until is not None:
+            if t_s < self.wait_until:
+                return 0.0
+            action, self.wait_until, self.pending = self.pending, None, None
+            action(t_s, error_rad)
+            return self.velocity if self.wait_until is None and not self.done else 0.0
+        if self.move_until is not None:  # open-loop corrective move of a set displacement
+            if t_s < self.move_until:
+                return self.velocity
+            self.move_until, self.velocity = None, 0.0
+            if self.correction == "fuzzy":
+                self._after_stop(t_s, error_rad)
+            else:
+                self.done = True
+            return 0.0
+        if self.velocity == 0.0:
+            return 0.0
+        if self.det.update(t_s, self.cfg.dt_s, away=self.velocity * error_rad < 0):
+            self.events_s.append(t_s)
+            self.velocity_before_stop = self.velocity
+            self.velocity = 0.0
+            settle = 0.3  # let the link come to rest before the correction is planned
+            self._schedule(t_s + settle, self._after_stop)
+            return 0.0
+        return self.velocity
+
+
+def mi_release_decoder(mi: DecoderModel, cfg: TaskConfig) -> DecoderModel:
+    """Stopping by ending MI: reaction time plus on average half a window until MI is gone."""
+    return replace(
+        mi,
+        name="mi-release",
+        latency_mean_s=cfg.reaction_mean_s + mi.window_s / 2,
+        latency_sd_s=cfg.reaction_sd_s,
+    )
+
+
+def ssvep_stop_decoder(ssvep: DecoderModel, cfg: TaskConfig) -> DecoderModel:
+    """Stopping by gazing at a STOP LED: reaction time plus one full SSVEP window."""
+    return replace(
+        ssvep,
+        name="ssvep-stop",
+        latency_mean_s=cfg.reaction_mean_s + ssvep.window_s,
+        latency_sd_s=cfg.reaction_sd_s,
+    )
+
+
+@dataclass(frozen=True)
+class SchemeParams:
+    """Parameters of a scheme: P300 count n, interval T (s), decay lambda (1/s)."""
+
+    n: int = 3
+    interval_s: float = 2.0
+    decay_per_s: float = 0.5
+
+
+def make_controller(
+    scheme: str,
+    target_rad: float,
+    params: SchemeParams,
+    decoders: Decoders,
+    cfg: TaskConfig,
+    rng: np.random.Generator,
+) -> Controller:
+    """Controller of one named scheme (Tables 2.15 and 3.5)."""
+    if scheme == "proposed":
+        return ProposedController(
+            target_rad,
+            params.n,
+            params.decay_per_s,
+            params.interval_s,
+            EventDetector(decoders.p300, rng),
+            cfg.dt_s,
+        )
+    stop_and_correct = {
+        "mi_only": (mi_release_decoder(decoders.mi, cfg), "mi"),
+        "mi_ssvep": (ssvep_stop_decoder(decoders.ssvep, cfg), "mi"),
+        "mi_p300": (decoders.p300, "mi"),
+        "mi_errp": (decoders.errp, "offset"),
+        "fuzzy": (decoders.errp, "fuzzy"),
+    }
+    if scheme not in stop_and_correct:
+        raise ValueError(f"scheme must be one of {['proposed', *stop_and_correct]}, got {scheme!r}")
+    decoder, correction = stop_and_correct[scheme]
+    return StopAndCorrectController(
+        target_rad, params.interval_s, EventDetector(decoder, rng), correction, cfg, decoders, rng
+    )
+
+
+SCHEMES = ("mi_only", "mi_ssvep", "mi_p300", "mi_errp", "proposed", "fuzzy")
+
+
+def simulate_trial(
+    scheme: str,
+    params: SchemeParams,
+    decoders: Decoders,
+    cfg: TaskConfig,
+    rng: np.random.Generator,
+    dynamics: LinkDynamics | None = None,
+) -> list[Episode]:
+    """One 3-link task: SSVEP selects each link in a random order, MI starts it (2.5.3)."""
+    dynamics = dynamics or LinkDynamics(cfg.dt_s)
+    episodes = []
+    for link in rng.permutation(cfg.n_links) + 1:
+        target = float(rng.uniform(cfg.min_target_rad, cfg.max_target_rad) * rng.choice([-1, 1]))
+        start_delay = (
+            _attempts_delay_s(decoders.ssvep, rng)  # link selection, Table 2.2
+            + cfg.reaction_s(rng)
+            + _attempts_delay_s(decoders.mi, rng)  # motion activation, Table 2.3
+        )
+        controller = make_controller(scheme, target, params, decoders, cfg, rng)
+        episode = simulate_link(controller, target, cfg, start_delay, dynamics)
+        episode.link = int(link)
+        episodes.append(episode)
+    return episodes
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Monte-Carlo metrics with 95% confidence half-widths (per link movement)."""
+
+    n_links: int
+    sr_pct: float
+    sr_ci_pct: float
+    trial_sr_pct: float
+    mp_pct: float
+    mp_ci_pct: float
+    sse_pct: float
+    sse_ci_pct: float
+    ts_s: float
+    ts_ci_s: float
+    settled_pct: float
+
+
+def summarise(trials: list[list[Episode]]) -> Summary:
+    """SR, Mp, SSE, Ts (section 2.7) over all link movements; Ts over those that settled."""
+    metrics = [[ep.metrics() for ep in trial] for trial in trials]
+    flat = [m for trial in metrics for m in trial]
+    sr, sr_ci = proportion_ci(np.array([m.success for m in flat]))
+    trial_sr = float(np.mean([all(m.success for m in trial) for trial in metrics]))
+    mp, mp_ci = mean_ci(np.array([m.overshoot_pct for m in flat]))
+    sse, sse_ci = mean_ci(np.array([m.sse_pct for m in flat]))
+    ts_all = np.array([m.settling_time_s for m in flat])
+    ts, ts_ci = mean_ci(ts_all)
+    return Summary(
+        len(flat),
+        100 * sr,
+        100 * sr_ci,
+        100 * trial_sr,
+        mp,
+        mp_ci,
+        sse,
+        sse_ci,
+        ts,
+        ts_ci,
+        100 * float(np.isfinite(ts_all).mean()),
+    )
+
+
+def run_monte_carlo(
+    scheme: str,
+    params: SchemeParams,
+    n_trials: int,
+    seed: int,
+    decoders: Decoders | None = None,
+    cfg: TaskConfig | None = None,
+) -> tuple[Summary, list[list[Episode]]]:
+    """``n_trials`` seeded 3-link trials of one scheme."""
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+    decoders = decoders or Decoders()
+    cfg = cfg or TaskConfig()
+    rng = np.random.default_rng(seed)
+    dynamics = LinkDynamics(cfg.dt_s)
+    trials = [simulate_trial(scheme, params, decoders, cfg, rng, dynamics) for _ in range(n_trials)]
+    return summarise(trials), trials

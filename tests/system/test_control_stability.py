@@ -1,0 +1,50 @@
+"""Stability range of the outer loop (section 2.3.3)."""
+
+import numpy as np
+import pytest
+
+from system.control.brain_controller import BrainControllerParams
+from system.control.stability import (
+    block_diagram_readings,
+    closed_loop,
+    is_stable,
+    k_over_ts,
+    root_contour,
+    stable_gain_range,
+)
+
+pytestmark = pytest.mark.unit
+
+
+@pytest.mark.parametrize(("n", "t_s", "lam"), [(3, 1.0, 0.5), (1, 2.0, 1.0), (5, 3.0, 0.2)])
+def test_stable_and_unstable_gain_either_side_of_margin(n, t_s, lam):
+    p = BrainControllerParams(n, t_s, lam)
+    k_max = stable_gain_range(p)
+    assert np.isfinite(k_max) and k_max > 0
+    assert is_stable(p, 0.98 * k_max)
+    assert not is_stable(p, 1.02 * k_max)
+    # At the margin a closed-loop pair sits on the imaginary axis.
+    assert np.min(np.abs(closed_loop(p, k_max).poles().real)) < 1e-6
+
+
+def test_model_margin_for_thesis_example():
+    # The thesis quotes 0 < K < 23.56 for n=3, T=1, lambda=0.5; Fig. 2.6 as specified gives 53.09.
+    p = BrainControllerParams(3, 1.0, 0.5)
+    assert stable_gain_range(p) == pytest.approx(53.09, abs=0.01)
+    readings = block_diagram_readings(p)
+    assert readings["G Gin/s (Fig. 2.6, Kt=0.5)"] == pytest.approx(53.09, abs=0.01)
+    assert all(v > 0 for v in readings.values())
+
+
+def test_margin_grows_with_lambda():
+    ks = [stable_gain_range(BrainControllerParams(3, 1.0, lam)) for lam in (0.1, 0.5, 1.0, 2.0)]
+    assert np.all(np.diff(ks) > 0)
+
+
+def test_root_contour_shape_and_k_over_ts():
+    p = BrainControllerParams(3, 1.0, 0.5)
+    poles = root_contour(p, [0.1, 0.5, 1.0], gain_k=5.0)
+    assert poles.shape == (3, 5)  # 2 controller + 2 inner-loop poles + integrator
+    k, ts, ratio = k_over_ts(p, v0=2.5)
+    assert k == pytest.approx(2 * 2.5 * (2 / 3) / (2 * (0.5 + 2 / 3)))  # G(0) of eq. 2.17
+    assert 0 < ts < 100 and ratio == pytest.approx(k / ts)
