@@ -1,0 +1,201 @@
+"""OOGNet's ROI branches (thesis 4.4.2, Fig. 4.5): classification and class-specific box
+regression as in Fast R-CNN, and the grasp branch; wired in :class:`OOGNetRoIHeads`.
+
+Shapes: ``N`` images, ``R`` ROIs, ``K`` object classes (+1 background), ``C`` channels of the
+merged map (1024 / 256), ``D`` grasp code size, ``T`` grasp trunk output channels (2048 / 512).
+
+Size of the class/box head: Fast R-CNN's VGG head flattens the pooled map into a 4096-unit
+FC layer; on a 14×14×1024 ROI that single layer would hold 822 M weights, far more than the
+rest of OOGNet. The head therefore first reduces the ROI with a 1×1 conv to 256 channels and
+a 2×2 max pool to 7×7, then uses torchvision's two-layer MLP (``TwoMLPHead``, 1024 units) as
+Faster R-CNN with FPN does: about 14 M parameters for ResNet-101. The grasp branch keeps the
+thesis' full ResNet deep end; the box head's reduction changes neither the RPN nor the grasp
+branch nor the loss.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+from torchvision.models.detection.faster_rcnn import TwoMLPHead
+from torchvision.models.detection.roi_heads import RoIHeads
+from torchvision.ops import MultiScaleRoIAlign
+
+from oognet.model.loss import oognet_roi_loss
+from oognet.model.postprocess import select_class_grasps
+from oognet.model.targets import GraspCoder, TargetStats, nearest_grasps
+
+ROI_SIZE = 14  # 4.4.2: pooled ROI of 14×14
+NEW_LAYER_STD = 0.02  # 4.6.2: new layers from N(0, 0.02)
+
+# Fast R-CNN's box-code standard deviations (torchvision's weights 10, 10, 5, 5): the
+# normalisation in force until statistics from a training set are set.
+DEFAULT_BOX_STD = (0.1, 0.1, 0.2, 0.2)
+
+
+def init_new_layers_(module: nn.Module, std: float = NEW_LAYER_STD) -> None:
+    """Initialise every conv and linear layer of ``module`` from N(0, std), biases 0 (4.6.2)."""
+    for m in module.modules():
+        if isinstance(m, nn.Conv2d | nn.Linear):
+            nn.init.normal_(m.weight, std=std)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+
+
+def roi_pool(roi_size: int = ROI_SIZE) -> MultiScaleRoIAlign:
+    """ROI pooling of proposals on the single merged map to ``roi_size``² (4.4.2). RoIAlign
+    (bilinear, no quantisation) is used in place of the max-pooling RoIPool of Fast R-CNN."""
+    return MultiScaleRoIAlign(featmap_names=["0"], output_size=roi_size, sampling_ratio=2)
+
+
+class RoIBoxHead(nn.Sequential):
+    """Shared features of the class and box branches: ``(R, C, 14, 14)`` -> ``(R, rep)``.
+
+    1×1 conv to ``reduced_channels`` + ReLU, 2×2 max pool, then ``TwoMLPHead`` (see module).
+    """
+
+    def __init__(self, in_channels: int, reduced_channels: int = 256,
+                 representation_size: int = 1024, roi_size: int = ROI_SIZE) -> None:
+        if roi_size % 2:
+            raise ValueError(f"roi_size must be even (2×2 pool), got {roi_size}")
+        super().__init__(
+            nn.Conv2d(in_channels, reduced_channels, kernel_size=1), nn.ReLU(inplace=True),
+            nn.MaxPool2d(2),
+            TwoMLPHead(reduced_channels * (roi_size // 2) ** 2, representation_size))
+        self.out_channels = representation_size
+
+
+class GraspHead(nn.Module):
+    """The grasp branch (4.4.2): ResNet deep end -> average pool -> 3 FC layers, ReLU and
+    dropout after all but the last -> ``D·K`` codes, one grasp per object class.
+
+    ``(R, C, 14, 14)`` -> trunk ``(R, T, 7, 7)`` -> ``(R, D·K)``.
+    """
+
+    def __init__(self, trunk: nn.Module, trunk_channels: int, num_classes: int, code_size: int,
+                 hidden: tuple[int, int] = (1024, 1024), dropout: float = 0.5) -> None:
+        # 4.4.2 gives neither the FC widths nor the dropout rate: 0.5 as in Fast R-CNN's head.
+        super().__init__()
+        self.trunk = trunk
+        self.pool = nn.AdaptiveAvgPool2d(1)
+        self.fc = nn.Sequential(
+            nn.Linear(trunk_channels, hidden[0]), nn.ReLU(inplace=True), nn.Dropout(dropout),
+            nn.Linear(hidden[0], hidden[1]), nn.ReLU(inplace=True), nn.Dropout(dropout),
+            nn.Linear(hidden[1], code_size * num_classes))
+        self.num_classes = num_classes
+        self.code_size = code_size
+
+    def forward(self, rois: Tensor) -> Tensor:
+        return self.fc(torch.flatten(self.pool(self.trunk(rois)), 1))
+
+
+class OOGNetRoIHeads(RoIHeads):
+    """torchvision's ``RoIHeads`` (proposal sampling, box coding, NMS) with the grasp branch
+    and the loss of eq. 4.8.
+
+    The grasp branch runs only on foreground ROIs whose object has a grasp in training (its
+    loss is zero elsewhere, eq. 4.8) and only on the detections left after NMS at inference,
+    where the predicted class's grasp is decoded relative to the detected box.
+
+    Normalisation statistics of the box and grasp codes (4.4.3) are buffers (``box_mean``,
+    ``box_std``, ``grasp_mean``, ``grasp_std``), so checkpoints carry them; set them with
+    :meth:`set_target_stats` from :func:`oognet.model.targets.fit_target_stats`.
+    """
+
+    def __init__(self, box_roi_pool: nn.Module, box_head: nn.Module, box_predictor: nn.Module,
+                 grasp_head: GraspHead, grasp_coder: GraspCoder | None = None,
+                 fg_iou_thresh: float = 0.5, bg_iou_thresh: float = 0.5,
+                 batch_size_per_image: int = 128, positive_fraction: float = 0.25,
+                 score_thresh: float = 0.05, nms_thresh: float = 0.5,
+                 detections_per_img: int = 100, box_weight: float = 1.0,
+                 grasp_weight: float = 1.0) -> None:
+        # Box codes without torchvision's fixed weights: normalisation is by the buffers.
+        super().__init__(box_roi_pool, box_head, box_predictor, fg_iou_thresh, bg_iou_thresh,
+                         batch_size_per_image, positive_fraction, (1.0, 1.0, 1.0, 1.0),
+                         score_thresh, nms_thresh, detections_per_img)
+        if not isinstance(grasp_head, GraspHead):
+            raise TypeError(f"grasp_head must be a GraspHead, got {type(grasp_head).__name__}")
+        self.grasp_coder = grasp_coder or GraspCoder()
+        if grasp_head.code_size != self.grasp_coder.code_size:
+            raise ValueError(f"grasp_head outputs {grasp_head.code_size} codes per class but the "
+                             f"{self.grasp_coder.angle_encoding!r} coder has "
+                             f"{self.grasp_coder.code_size}")
+        self.grasp_head = grasp_head
+        self.box_weight = box_weight
+        self.grasp_weight = grasp_weight
+        d = self.grasp_coder.code_size
+        self.register_buffer("box_mean", torch.zeros(4))
+        self.register_buffer("box_std", torch.tensor(DEFAULT_BOX_STD))
+        self.register_buffer("grasp_mean", torch.zeros(d))
+        self.register_buffer("grasp_std", torch.tensor([*DEFAULT_BOX_STD, *[1.0] * (d - 4)]))
+
+    def set_target_stats(self, stats: TargetStats) -> None:
+        """Copy fitted normalisation statistics into the buffers."""
+        for name in ("box_mean", "box_std", "grasp_mean", "grasp_std"):
+            value, buf = getattr(stats, name), getattr(self, name)
+            if value.shape != buf.shape:
+                raise ValueError(f"{name} must have shape {tuple(buf.shape)}, "
+                                 f"got {tuple(value.shape)}")
+            buf.copy_(value)
+
+    def _angle_period(self) -> float | None:
+        """The period π of θ in normalised units (π / std_θ); None for cos/sin codes."""
+        period = self.grasp_coder.angle_period
+        return None if period is None else period / float(self.grasp_std[4])
+
+    def forward(self, features: dict[str, Tensor], proposals: list[Tensor],
+                image_shapes: list[tuple[int, int]],
+                targets: list[dict[str, Tensor]] | None = None,
+                ) -> tuple[list[dict[str, Tensor]], dict[str, Tensor]]:
+        if self.training:
+            if targets is None:
+                raise ValueError("targets are required in training mode")
+            return [], self._losses(features, proposals, image_shapes, targets)
+        return self._detect(features, proposals, image_shapes), {}
+
+    def _losses(self, features: dict[str, Tensor], proposals: list[Tensor],
+                image_shapes: list[tuple[int, int]],
+                targets: list[dict[str, Tensor]]) -> dict[str, Tensor]:
+        proposals, matched_idxs, labels, box_targets = self.select_training_samples(
+            proposals, targets)
+        pooled = self.box_roi_pool(features, proposals, image_shapes)  # (R, C, 14, 14)
+        class_logits, box_regression = self.box_predictor(self.box_head(pooled))
+        grasp_rois, grasp_codes, offset = [], [], 0
+        for rois, objects, lab, t in zip(proposals, matched_idxs, labels, targets, strict=True):
+            fg = torch.nonzero(lab >= 1).squeeze(1)
+            grasps, valid = nearest_grasps(rois[fg], objects[fg], t["grasps"], t["grasp_object"])
+            keep = fg[valid]
+            grasp_rois.append(keep + offset)
+            grasp_codes.append(self.grasp_coder.encode(grasps[valid], rois[keep]))
+            offset += rois.shape[0]
+        idx = torch.cat(grasp_rois)
+        grasp_targets = (torch.cat(grasp_codes) - self.grasp_mean) / self.grasp_std
+        d_k = self.grasp_head.code_size * self.grasp_head.num_classes
+        grasp_regression = (self.grasp_head(pooled[idx]) if idx.numel()
+                            else pooled.new_zeros((0, d_k)))
+        box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
+        return oognet_roi_loss(class_logits, box_regression, grasp_regression, torch.cat(labels),
+                               box_targets, grasp_targets, idx, self._angle_period(),
+                               self.box_weight, self.grasp_weight)
+
+    def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
+                image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:
+        pooled = self.box_roi_pool(features, proposals, image_shapes)
+        class_logits, box_regression = self.box_predictor(self.box_head(pooled))
+        r = box_regression.shape[0]
+        box_regression = (box_regression.reshape(r, -1, 4) * self.box_std
+                          + self.box_mean).reshape(r, -1)
+        boxes, scores, labels = self.postprocess_detections(
+            class_logits, box_regression, proposals, image_shapes)
+        detections = torch.cat(boxes)
+        d = self.grasp_coder.code_size
+        if detections.shape[0]:
+            codes = select_class_grasps(
+                self.grasp_head(self.box_roi_pool(features, boxes, image_shapes)),
+                torch.cat(labels), d)
+            grasps = self.grasp_coder.decode(codes * self.grasp_std + self.grasp_mean, detections)
+        else:
+            grasps = detections.new_zeros((0, 5))
+        per_image = grasps.split([b.shape[0] for b in boxes])
+        return [{"boxes": b, "labels": lab, "scores": s, "grasps": g}
+                for b, lab, s, g in zip(boxes, labels, scores, per_image, strict=True)]

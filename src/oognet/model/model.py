@@ -1,0 +1,194 @@
+"""OOGNet, the Overlapping Object Grasping Network (thesis 4.3.4, 4.4, Fig. 4.5), wired from
+torchvision's detection parts in the detection convention.
+
+Shapes: ``N`` images, ``R`` objects of an image, ``G`` grasps of an image, ``K`` classes.
+
+``model(rgb, depth, targets)`` takes lists of ``N`` RGB and 3-channel depth images ``(3, H, W)``
+(uint8 in 0-255 as the dataset gives them, or float in 0-1) and, in training, a list of target
+dicts: ``boxes`` ``(R, 4)`` x1y1x2y2 px, ``labels`` ``(R,)`` in ``1..K``, ``grasps`` ``(G, 5)``
+``(x, y, w, h, θ)`` px/rad and ``grasp_object`` ``(G,)`` the index of each grasp's box (the keys
+of :mod:`oognet.data.dataset`). Training returns a dict of losses (RPN: ``loss_objectness``,
+``loss_rpn_box_reg``; eq. 4.8: ``loss_classifier``, ``loss_box_reg``, ``loss_grasp``); eval
+returns per image ``boxes`` ``(R, 4)``, ``labels``, ``scores`` and ``grasps`` ``(R, 5)``, in the
+input image's pixels.
+
+Two profiles share the method: ``"resnet101"`` (the thesis) and ``"resnet18"`` (the same split
+of a smaller ResNet, small input, for CPU runs and tests); see :mod:`oognet.model.backbone`.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
+from torchvision.models.detection.rpn import RegionProposalNetwork
+from torchvision.models.detection.transform import GeneralizedRCNNTransform
+from torchvision.ops import FrozenBatchNorm2d
+
+from oognet.model.backbone import TwoStreamBackbone, build_backbone
+from oognet.model.heads import GraspHead, OOGNetRoIHeads, RoIBoxHead, init_new_layers_, roi_pool
+from oognet.model.postprocess import resize_grasps
+from oognet.model.rpn import oognet_rpn
+from oognet.model.targets import GraspCoder, TargetStats
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+NORM_LAYERS = {"frozen_bn": FrozenBatchNorm2d, "bn": nn.BatchNorm2d}
+TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
+
+# Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
+# from Faster R-CNN's 128-512 at ~600 px. resnet18: 128 px input, heads narrowed with the map.
+PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "resnet101": {"min_size": 224, "max_size": 320, "anchor_sizes": (32.0, 64.0, 128.0),
+                  "box_reduced_channels": 256, "box_representation": 1024,
+                  "grasp_hidden": (1024, 1024), "rpn_post_nms_top_n": (2000, 300),
+                  "rois_per_image": 128},
+    "resnet18": {"min_size": 128, "max_size": 192, "anchor_sizes": (16.0, 32.0, 64.0),
+                 "box_reduced_channels": 64, "box_representation": 256,
+                 "grasp_hidden": (256, 256), "rpn_post_nms_top_n": (300, 100),
+                 "rois_per_image": 64},
+}
+
+
+class OOGNet(nn.Module):
+    """Two-stream backbone -> RPN -> ROI heads (class, box, grasp); see the module docstring.
+
+    ``config`` is the factory's resolved arguments; :func:`oognet.model.export.save_oognet`
+    stores it so that :func:`oognet.model.export.load_oognet` can rebuild the model.
+    """
+
+    def __init__(self, backbone: TwoStreamBackbone, rpn: RegionProposalNetwork,
+                 roi_heads: OOGNetRoIHeads, transform: GeneralizedRCNNTransform,
+                 config: dict[str, Any] | None = None) -> None:
+        super().__init__()
+        for name, part, kind in (("backbone", backbone, TwoStreamBackbone),
+                                 ("rpn", rpn, RegionProposalNetwork),
+                                 ("roi_heads", roi_heads, OOGNetRoIHeads),
+                                 ("transform", transform, GeneralizedRCNNTransform)):
+            if not isinstance(part, kind):
+                raise TypeError(f"{name} must be a {kind.__name__}, got {type(part).__name__}")
+        self.backbone = backbone
+        self.rpn = rpn
+        self.roi_heads = roi_heads
+        self.transform = transform
+        self.config = dict(config or {})
+
+    def set_target_stats(self, stats: TargetStats) -> None:
+        """Normalisation statistics of the regression targets (4.4.3), kept in buffers."""
+        self.roi_heads.set_target_stats(stats)
+
+    @staticmethod
+    def _merge_inputs(rgb: list[Tensor], depth: list[Tensor]) -> list[Tensor]:
+        """Validate and stack each RGB and depth image into one float ``(6, H, W)`` in 0-1."""
+        if not isinstance(rgb, list | tuple) or not isinstance(depth, list | tuple):
+            raise TypeError(f"rgb and depth must be lists of (3, H, W) tensors, got "
+                            f"{type(rgb).__name__} and {type(depth).__name__}")
+        if len(rgb) != len(depth) or not rgb:
+            raise ValueError(f"need as many depth as RGB images (>= 1), got {len(rgb)} RGB and "
+                             f"{len(depth)} depth")
+        merged = []
+        for i, (c, d) in enumerate(zip(rgb, depth, strict=True)):
+            if not isinstance(c, Tensor) or not isinstance(d, Tensor):
+                raise TypeError(f"image {i}: rgb and depth must be tensors")
+            if c.ndim != 3 or c.shape[0] != 3 or c.shape != d.shape:
+                raise ValueError(f"image {i}: rgb and depth must both be (3, H, W), got "
+                                 f"{tuple(c.shape)} and {tuple(d.shape)}")
+            x = torch.cat([c, d])
+            merged.append(x.float() / 255 if x.dtype == torch.uint8 else x.float())
+        return merged
+
+    @staticmethod
+    def _check_targets(targets: list[dict[str, Tensor]], n: int) -> None:
+        if not isinstance(targets, list | tuple) or len(targets) != n:
+            raise ValueError(f"targets must be a list of {n} dicts, one per image")
+        for i, t in enumerate(targets):
+            missing = [k for k in TARGET_KEYS if k not in t]
+            if missing:
+                raise ValueError(f"target {i} lacks {missing}; needs {TARGET_KEYS}")
+            if t["grasps"].ndim != 2 or t["grasps"].shape[1] != 5:
+                raise ValueError(f"target {i}: grasps must be (G, 5), got "
+                                 f"{tuple(t['grasps'].shape)}")
+            if t["grasp_object"].shape != t["grasps"].shape[:1]:
+                raise ValueError(f"target {i}: grasp_object must be (G,) like grasps")
+
+    def forward(self, rgb: list[Tensor], depth: list[Tensor],
+                targets: list[dict[str, Tensor]] | None = None,
+                ) -> dict[str, Tensor] | list[dict[str, Tensor]]:
+        images = self._merge_inputs(rgb, depth)
+        original_sizes = [(int(x.shape[1]), int(x.shape[2])) for x in images]
+        if self.training and targets is None:
+            raise ValueError("targets are required in training mode")
+        if targets is not None:
+            self._check_targets(targets, len(images))
+            targets = [{**t, "boxes": t["boxes"].float(), "grasps": t["grasps"].float()}
+                       for t in targets]
+        batch, targets = self.transform(images, targets)
+        if targets is not None:
+            for t, old, new in zip(targets, original_sizes, batch.image_sizes, strict=True):
+                t["grasps"] = resize_grasps(t["grasps"], old, new)
+        features = self.backbone(batch.tensors)
+        proposals, rpn_losses = self.rpn(batch, features, targets)
+        detections, roi_losses = self.roi_heads(features, proposals, batch.image_sizes, targets)
+        if self.training:
+            return {**rpn_losses, **roi_losses}
+        detections = self.transform.postprocess(detections, batch.image_sizes, original_sizes)
+        for det, new, old in zip(detections, batch.image_sizes, original_sizes, strict=True):
+            det["grasps"] = resize_grasps(det["grasps"], new, old)
+        return detections
+
+
+def oognet(num_classes: int, backbone: str = "resnet101",
+           weights_path: str | os.PathLike[str] | None = None, pretrained: bool = True,
+           angle_encoding: str = "angle", norm: str | None = None,
+           class_names: list[str] | None = None, **overrides: Any) -> OOGNet:
+    """Build OOGNet for ``num_classes`` object classes (background excluded).
+
+    ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
+    torchvision's ImageNet state dict of that ResNet, loaded into both streams and the grasp
+    trunk; ``pretrained=False`` starts from random weights, explicitly (see
+    :func:`oognet.model.backbone.load_resnet`). New layers start from N(0, 0.02) (4.6.2).
+    ``angle_encoding``: ``"angle"`` (5 codes, thesis) or ``"cos_sin"`` (6 codes, ablation).
+    ``norm``: ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
+    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
+    """
+    if not isinstance(num_classes, int) or num_classes < 1:
+        raise ValueError(f"num_classes must be a positive int, got {num_classes!r}")
+    if backbone not in PROFILE_DEFAULTS:
+        raise ValueError(f"backbone must be one of {tuple(PROFILE_DEFAULTS)}, got {backbone!r}")
+    unknown = set(overrides) - set(PROFILE_DEFAULTS[backbone])
+    if unknown:
+        raise ValueError(f"unknown oognet options {sorted(unknown)}; allowed: "
+                         f"{sorted(PROFILE_DEFAULTS[backbone])}")
+    norm = norm or ("frozen_bn" if pretrained else "bn")
+    if norm not in NORM_LAYERS:
+        raise ValueError(f"norm must be one of {tuple(NORM_LAYERS)}, got {norm!r}")
+    if class_names is not None and len(class_names) != num_classes:
+        raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
+    opts = {**PROFILE_DEFAULTS[backbone], **overrides}
+
+    streams, trunk, trunk_channels = build_backbone(backbone, weights_path, pretrained,
+                                                    NORM_LAYERS[norm])
+    rpn = oognet_rpn(streams.out_channels, anchor_sizes=tuple(opts["anchor_sizes"]),
+                     post_nms_top_n=dict(zip(("training", "testing"),
+                                             opts["rpn_post_nms_top_n"], strict=True)))
+    coder = GraspCoder(angle_encoding)
+    box_head = RoIBoxHead(streams.out_channels, opts["box_reduced_channels"],
+                          opts["box_representation"])
+    box_predictor = FastRCNNPredictor(box_head.out_channels, num_classes + 1)
+    grasp_head = GraspHead(trunk, trunk_channels, num_classes, coder.code_size,
+                           tuple(opts["grasp_hidden"]))
+    for new in (rpn.head, box_head, box_predictor, grasp_head.fc):
+        init_new_layers_(new)
+    roi_heads = OOGNetRoIHeads(roi_pool(), box_head, box_predictor, grasp_head, coder,
+                               batch_size_per_image=opts["rois_per_image"])
+    # Both streams take ImageNet-normalised input; the depth stream's grey-as-RGB image too.
+    transform = GeneralizedRCNNTransform(opts["min_size"], opts["max_size"],
+                                         [*IMAGENET_MEAN, *IMAGENET_MEAN],
+                                         [*IMAGENET_STD, *IMAGENET_STD])
+    config = {"num_classes": num_classes, "backbone": backbone, "angle_encoding": angle_encoding,
+              "norm": norm, "class_names": None if class_names is None else list(class_names),
+              **opts}
+    return OOGNet(streams, rpn, roi_heads, transform, config)

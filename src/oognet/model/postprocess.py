@@ -1,0 +1,44 @@
+"""Post-processing of OOGNet's grasp outputs (thesis 4.4.2): the predicted class's grasp, and
+grasp rectangles carried between the input image and the resized network input.
+
+Shapes: ``R`` detections, ``K`` object classes, ``D`` grasp code size, ``G`` grasps.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+def select_class_grasps(grasp_regression: Tensor, labels: Tensor, code_size: int) -> Tensor:
+    """The codes of each ROI's class from the class-specific output (4.4.2: "at inference the
+    grasp of the predicted class is used"): ``(R, D·K)`` and labels ``(R,)`` in ``1..K`` ->
+    ``(R, D)``. The grasp branch has no background output, so class u is column block u - 1.
+    """
+    r, dk = grasp_regression.shape
+    if dk % code_size:
+        raise ValueError(f"grasp output width {dk} is not a multiple of code_size {code_size}")
+    if labels.numel() and (int(labels.min()) < 1 or int(labels.max()) > dk // code_size):
+        raise ValueError(f"labels must be object classes 1..{dk // code_size}, got "
+                         f"{labels.min().item()}..{labels.max().item()}")
+    return grasp_regression.reshape(r, dk // code_size, code_size)[
+        torch.arange(r, device=labels.device), labels - 1]
+
+
+def resize_grasps(grasps: Tensor, original_size: tuple[int, int],
+                  new_size: tuple[int, int]) -> Tensor:
+    """Grasps ``(G, 5)`` from an image of ``original_size`` (h, w) to one of ``new_size``.
+
+    Centres scale per axis. The opening vector ``w·(cos θ, sin θ)`` is scaled exactly, giving
+    the new ``w`` and θ; ``h`` scales with the plate direction ``(-sin θ, cos θ)``. torchvision's
+    resize keeps the aspect ratio, so the two factors differ only by rounding and the
+    rectangle stays a rectangle.
+    """
+    rh = new_size[0] / original_size[0]
+    rw = new_size[1] / original_size[1]
+    x, y, w, h, t = grasps.unbind(1)
+    c, s = torch.cos(t), torch.sin(t)
+    new_w = w * torch.sqrt((rw * c) ** 2 + (rh * s) ** 2)
+    new_h = h * torch.sqrt((rw * s) ** 2 + (rh * c) ** 2)
+    new_t = torch.atan2(rh * s, rw * c)
+    return torch.stack([x * rw, y * rh, new_w, new_h, new_t], dim=1)

@@ -1,0 +1,159 @@
+"""Regression targets of OOGNet's ROI branches (thesis 4.4.3): grasp coding, the choice of one
+grasp per proposal, and the zero-mean / unit-variance statistics of the targets.
+
+Shapes: ``R`` ROIs, ``G`` grasp rectangles of an image, ``D`` grasp code size (5 for the
+``"angle"`` encoding, 6 for ``"cos_sin"``).
+
+A grasp is ``(x, y, w, h, θ)`` in pixels and radians (eq. 4.7, Fig. 4.4): centre, gripper
+opening ``w`` along ``(cos θ, sin θ)``, plate height ``h`` across it. It is coded relative to an
+ROI ``(x1, y1, x2, y2)`` with centre ``(cx, cy)``, size ``(pw, ph)`` and scale ``s = sqrt(pw·ph)``::
+
+    tx = (x - cx) / pw      ty = (y - cy) / ph      tw = log(w / s)      th = log(h / s)
+
+``w`` and ``h`` use the rotation-invariant scale ``s`` because they are not aligned with the
+ROI's axes. The angle is periodic: θ and θ + π are the same rectangle. Two encodings handle it:
+
+* ``"angle"`` (the thesis' 5 parameters): the target is θ wrapped to ``[-π/2, π/2)`` and the
+  grasp loss takes the difference between prediction and target modulo π (see
+  :func:`oognet.model.loss.grasp_loss`), so θ and θ + π cost nothing and there is no jump at
+  ±π/2.
+* ``"cos_sin"`` (ablation, as GR-ConvNet): the target is ``(cos 2θ, sin 2θ)``, continuous and
+  invariant under θ -> θ + π by construction; decoded with ``θ = atan2(sin, cos) / 2``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+from torchvision.models.detection._utils import BoxCoder
+from torchvision.ops import box_iou
+
+ANGLE_ENCODINGS = ("angle", "cos_sin")
+_LOG_SIZE_CLIP = math.log(1000.0 / 16)  # as torchvision's BoxCoder: keeps exp() finite
+
+
+def wrap_angle(theta_rad: Tensor) -> Tensor:
+    """Angles mapped to ``[-π/2, π/2)``: a grasp rectangle is symmetric under a half turn."""
+    return torch.remainder(theta_rad + math.pi / 2, math.pi) - math.pi / 2
+
+
+class GraspCoder:
+    """Encode grasps ``(R, 5)`` relative to ROIs ``(R, 4)`` into codes ``(R, D)`` and back."""
+
+    def __init__(self, angle_encoding: str = "angle") -> None:
+        if angle_encoding not in ANGLE_ENCODINGS:
+            raise ValueError(f"angle_encoding must be one of {ANGLE_ENCODINGS}, "
+                             f"got {angle_encoding!r}")
+        self.angle_encoding = angle_encoding
+        self.code_size = 5 if angle_encoding == "angle" else 6
+        # Period of the angle code (radians) for the loss; None where the code is continuous.
+        self.angle_period = math.pi if angle_encoding == "angle" else None
+
+    @staticmethod
+    def _roi_geometry(rois: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+        pw = rois[:, 2] - rois[:, 0]
+        ph = rois[:, 3] - rois[:, 1]
+        return rois[:, 0] + 0.5 * pw, rois[:, 1] + 0.5 * ph, pw, ph, torch.sqrt(pw * ph)
+
+    def encode(self, grasps: Tensor, rois: Tensor) -> Tensor:
+        """Grasps ``(R, 5)`` px/rad and their ROIs ``(R, 4)`` -> codes ``(R, D)``."""
+        cx, cy, pw, ph, s = self._roi_geometry(rois)
+        x, y, w, h, t = grasps.unbind(1)
+        pos = [(x - cx) / pw, (y - cy) / ph, torch.log(w / s), torch.log(h / s)]
+        angle = ([wrap_angle(t)] if self.angle_encoding == "angle"
+                 else [torch.cos(2 * t), torch.sin(2 * t)])
+        return torch.stack(pos + angle, dim=1)
+
+    def decode(self, codes: Tensor, rois: Tensor) -> Tensor:
+        """Codes ``(R, D)`` and ROIs ``(R, 4)`` -> grasps ``(R, 5)``, θ in ``[-π/2, π/2)``."""
+        cx, cy, pw, ph, s = self._roi_geometry(rois)
+        tw = codes[:, 2].clamp(max=_LOG_SIZE_CLIP)
+        th = codes[:, 3].clamp(max=_LOG_SIZE_CLIP)
+        theta = (codes[:, 4] if self.angle_encoding == "angle"
+                 else 0.5 * torch.atan2(codes[:, 5], codes[:, 4]))
+        return torch.stack([cx + codes[:, 0] * pw, cy + codes[:, 1] * ph, torch.exp(tw) * s,
+                            torch.exp(th) * s, wrap_angle(theta)], dim=1)
+
+
+def nearest_grasps(rois: Tensor, objects: Tensor, grasps: Tensor,
+                   grasp_object: Tensor) -> tuple[Tensor, Tensor]:
+    """The regression target of each foreground ROI: of its matched object's grasps, the one
+    whose centre is nearest the ROI's centre.
+
+    One ROI regresses one rectangle (4.3.4), but an object has several. A fixed rule is needed
+    so that the target does not jump between rectangles from step to step (which would teach the
+    mean of several grasps, usually not a grasp at all). The nearest centre is the rectangle the
+    ROI sees best; for a ground-truth-like ROI it is the grasp nearest the object's box centre,
+    the same association rule 4.7.3 uses for the baselines.
+
+    ``rois`` ``(R, 4)``, ``objects`` ``(R,)`` index into the image's boxes, ``grasps`` ``(G, 5)``,
+    ``grasp_object`` ``(G,)``. Returns grasps ``(R, 5)`` and ``valid`` ``(R,)``: False where the
+    object has no grasp (such ROIs get no grasp loss; their row is zero).
+    """
+    if grasps.shape[0] == 0:
+        return rois.new_zeros((rois.shape[0], 5)), torch.zeros(
+            rois.shape[0], dtype=torch.bool, device=rois.device)
+    centres = 0.5 * (rois[:, :2] + rois[:, 2:])
+    dist = torch.cdist(centres, grasps[:, :2].to(rois.dtype))  # (R, G)
+    same = objects[:, None] == grasp_object[None, :]
+    dist = dist.masked_fill(~same, math.inf)
+    best = dist.argmin(dim=1)
+    return grasps[best].to(rois.dtype), same.any(dim=1)
+
+
+@dataclass(frozen=True)
+class TargetStats:
+    """Mean and standard deviation of the box codes ``(4,)`` and grasp codes ``(D,)``."""
+
+    box_mean: Tensor
+    box_std: Tensor
+    grasp_mean: Tensor
+    grasp_std: Tensor
+
+
+def _jittered_rois(box: Tensor, n: int, min_iou: float, generator: torch.Generator) -> Tensor:
+    """The box and up to ``n`` random shifts/rescales of it with IoU >= ``min_iou``: stand-ins
+    for the foreground proposals the ROI heads are trained on (IoU >= 0.5, Fast R-CNN)."""
+    w, h = box[2] - box[0], box[3] - box[1]
+    c = 0.5 * (box[:2] + box[2:])
+    shift = (torch.rand(n, 2, generator=generator) - 0.5) * 0.4 * torch.stack([w, h])
+    scale = torch.exp((torch.rand(n, 2, generator=generator) - 0.5) * 0.6) * torch.stack([w, h])
+    cand = torch.cat([c + shift - scale / 2, c + shift + scale / 2], dim=1)
+    keep = box_iou(cand, box[None])[:, 0] >= min_iou
+    return torch.cat([box[None], cand[keep]])
+
+
+def fit_target_stats(targets: Iterable[Mapping[str, Tensor]], coder: GraspCoder,
+                     jitter_per_object: int = 16, min_iou: float = 0.5,
+                     seed: int = 0) -> TargetStats:
+    """Statistics of the regression targets over a training set (4.4.3: targets are normalised
+    to zero mean and unit variance), computed from each object's box and seeded jittered
+    copies of it, with the target grasp chosen by :func:`nearest_grasps`.
+
+    ``targets`` are detection-convention dicts with ``boxes`` ``(R, 4)``, ``grasps`` ``(G, 5)``
+    and ``grasp_object`` ``(G,)``. A standard deviation of 0 (a constant code) becomes 1.
+    """
+    box_coder = BoxCoder(weights=(1.0, 1.0, 1.0, 1.0))
+    generator = torch.Generator().manual_seed(seed)
+    box_codes, grasp_codes = [], []
+    for t in targets:
+        boxes = t["boxes"].double()
+        for k in range(boxes.shape[0]):
+            rois = _jittered_rois(boxes[k], jitter_per_object, min_iou, generator)
+            box_codes.append(box_coder.encode_single(boxes[k].expand_as(rois), rois))
+            objects = torch.full((rois.shape[0],), k, dtype=torch.int64)
+            g, valid = nearest_grasps(rois, objects, t["grasps"].double(), t["grasp_object"])
+            grasp_codes.append(coder.encode(g[valid], rois[valid]))
+    if not box_codes or sum(c.shape[0] for c in grasp_codes) < 2:
+        raise ValueError("fit_target_stats needs at least one object with grasps in targets")
+    b, g = torch.cat(box_codes), torch.cat(grasp_codes)
+
+    def std(x: Tensor) -> Tensor:
+        s = x.std(dim=0)
+        return torch.where(s > 1e-6, s, torch.ones_like(s))
+
+    return TargetStats(b.mean(0).float(), std(b).float(), g.mean(0).float(), std(g).float())

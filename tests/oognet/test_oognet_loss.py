@@ -1,0 +1,162 @@
+"""OOGNet's loss (eqs. 4.8-4.11), grasp coding and target choice, on hand-made tensors.
+
+Shapes: R ROIs, F grasp-branch ROIs, K classes, D grasp code size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from oognet.model.loss import grasp_loss, oognet_roi_loss, periodic_difference, smooth_l1
+from oognet.model.postprocess import resize_grasps, select_class_grasps
+from oognet.model.targets import GraspCoder, fit_target_stats, nearest_grasps, wrap_angle
+
+pytestmark = pytest.mark.unit
+
+
+def test_smooth_l1_matches_eq_4_10():
+    x = torch.tensor([-2.0, -0.5, 0.0, 1.0, 3.0])
+    assert torch.allclose(smooth_l1(x), torch.tensor([1.5, 0.125, 0.0, 0.5, 2.5]))
+
+
+def _golden_inputs() -> dict[str, torch.Tensor]:
+    """R = 3 ROIs (labels 1, background, 2), K = 2, D = 5; every non-zero entry hand-placed."""
+    box_regression = torch.zeros(3, 12)
+    box_regression[0, 4:8] = torch.tensor([0.5, -2.0, 0.0, 0.0])  # ROI 0, class 1
+    box_regression[1, :] = 5.0  # background ROI: must be ignored
+    box_regression[2, 8:12] = torch.tensor([0.0, 0.0, 1.0, 0.0])  # ROI 2, class 2
+    grasp_regression = torch.zeros(3, 10)
+    grasp_regression[0, 0:5] = torch.tensor([0.2, 0.0, 0.0, 0.0, 0.0])  # ROI 0, class 1
+    grasp_regression[1, :] = 7.0  # background ROI: must be ignored
+    # ROI 2, class 2: x off by 3, θ off by one period (2π in units with std_θ = 0.5) + 0.3
+    grasp_regression[2, 5:10] = torch.tensor([3.0, 0.0, 0.0, 0.0, 2 * math.pi + 0.3])
+    return {"class_logits": torch.zeros(3, 3), "box_regression": box_regression,
+            "grasp_regression": grasp_regression, "labels": torch.tensor([1, 0, 2]),
+            "box_targets": torch.zeros(3, 4), "grasp_targets": torch.zeros(3, 5),
+            "grasp_rois": torch.tensor([0, 1, 2])}
+
+
+def test_joint_loss_golden_values():
+    losses = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi)
+    assert losses["loss_classifier"].item() == pytest.approx(math.log(3), abs=1e-6)
+    # (0.125 + 1.5) + 0.5, over R = 3
+    assert losses["loss_box_reg"].item() == pytest.approx(2.125 / 3, abs=1e-6)
+    # 0.02 + (2.5 + 0.5 · 0.3²), over R = 3
+    assert losses["loss_grasp"].item() == pytest.approx(2.565 / 3, abs=1e-6)
+
+
+def test_loss_weights_scale_their_terms_only():
+    base = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi)
+    weighted = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi,
+                               box_weight=2.0, grasp_weight=0.5)
+    assert weighted["loss_classifier"] == base["loss_classifier"]
+    assert weighted["loss_box_reg"].item() == pytest.approx(2 * base["loss_box_reg"].item())
+    assert weighted["loss_grasp"].item() == pytest.approx(0.5 * base["loss_grasp"].item())
+
+
+def test_all_background_gives_zero_box_and_grasp_loss_and_gradient():
+    inputs = _golden_inputs()
+    inputs["labels"] = torch.zeros(3, dtype=torch.int64)
+    inputs["box_regression"].requires_grad_(True)
+    inputs["grasp_regression"].requires_grad_(True)
+    losses = oognet_roi_loss(**inputs, angle_period=math.pi)
+    assert losses["loss_box_reg"].item() == 0.0
+    assert losses["loss_grasp"].item() == 0.0
+    (losses["loss_box_reg"] + losses["loss_grasp"]).backward()
+    assert not inputs["box_regression"].grad.any()
+    assert not inputs["grasp_regression"].grad.any()
+
+
+def test_loss_without_grasp_rois():
+    inputs = _golden_inputs()
+    inputs.update(grasp_regression=torch.zeros(0, 10), grasp_targets=torch.zeros(0, 5),
+                  grasp_rois=torch.zeros(0, dtype=torch.int64))
+    losses = oognet_roi_loss(**inputs, angle_period=math.pi)
+    assert losses["loss_grasp"].item() == 0.0
+    assert losses["loss_box_reg"].item() == pytest.approx(2.125 / 3, abs=1e-6)
+
+
+def test_periodic_difference_and_grasp_loss_ignore_half_turns():
+    d = torch.tensor([0.0, math.pi, -math.pi, 2 * math.pi + 0.25, math.pi / 2 + 0.1])
+    assert torch.allclose(periodic_difference(d, math.pi),
+                          torch.tensor([0.0, 0.0, 0.0, 0.25, -math.pi / 2 + 0.1]), atol=1e-6)
+    target = torch.tensor([[0.1, -0.2, 0.3, 0.0, 0.4]])
+    flipped = target + torch.tensor([[0.0, 0.0, 0.0, 0.0, math.pi]])
+    assert grasp_loss(flipped, target, angle_period=math.pi).item() == pytest.approx(0, abs=1e-6)
+    assert grasp_loss(flipped, target).item() > 1.0  # without the period it would cost
+
+
+@pytest.mark.parametrize("encoding", ["angle", "cos_sin"])
+def test_coder_round_trip_and_half_turn_symmetry(encoding: str):
+    coder = GraspCoder(encoding)
+    rois = torch.tensor([[10.0, 20.0, 50.0, 40.0], [0.0, 0.0, 30.0, 90.0]])
+    grasps = torch.tensor([[30.0, 25.0, 18.0, 6.0, 0.7], [12.0, 50.0, 10.0, 4.0, -1.2]])
+    codes = coder.encode(grasps, rois)
+    assert codes.shape == (2, coder.code_size)
+    assert torch.allclose(coder.decode(codes, rois), grasps, atol=1e-5)
+    turned = grasps + torch.tensor([0.0, 0.0, 0.0, 0.0, math.pi])
+    assert torch.allclose(coder.encode(turned, rois), codes, atol=1e-5)
+    loss = grasp_loss(coder.encode(turned, rois), codes, coder.angle_period)
+    assert torch.allclose(loss, torch.zeros(2), atol=1e-6)
+
+
+def test_coder_rejects_unknown_encoding():
+    with pytest.raises(ValueError, match="angle_encoding must be one of"):
+        GraspCoder("degrees")
+
+
+def test_wrap_angle_range():
+    t = torch.tensor([-math.pi / 2, math.pi / 2, math.pi, 3.0])
+    w = wrap_angle(t)
+    assert ((w >= -math.pi / 2) & (w < math.pi / 2)).all()
+    assert torch.allclose(w, torch.tensor([-math.pi / 2, -math.pi / 2, 0.0, 3.0 - math.pi]),
+                          atol=1e-6)
+
+
+def test_nearest_grasp_of_the_matched_object_is_the_target():
+    rois = torch.tensor([[0.0, 0.0, 20.0, 20.0], [0.0, 0.0, 20.0, 20.0], [50.0, 50.0, 60.0, 60.0]])
+    objects = torch.tensor([0, 1, 2])
+    grasps = torch.tensor([[2.0, 2.0, 5.0, 2.0, 0.0],  # object 0, far from ROI centre (10, 10)
+                           [11.0, 9.0, 5.0, 2.0, 0.5],  # object 0, nearest
+                           [10.0, 10.0, 5.0, 2.0, 1.0],  # object 1 (other object for ROI 0)
+                           [30.0, 30.0, 5.0, 2.0, 1.5]])  # object 1
+    grasp_object = torch.tensor([0, 0, 1, 1])
+    target, valid = nearest_grasps(rois, objects, grasps, grasp_object)
+    assert valid.tolist() == [True, True, False]  # object 2 has no grasp
+    assert torch.equal(target[0], grasps[1])
+    assert torch.equal(target[1], grasps[2])
+
+
+def test_fit_target_stats_shapes_and_determinism():
+    t = {"boxes": torch.tensor([[10.0, 10.0, 50.0, 40.0], [60.0, 5.0, 90.0, 70.0]]),
+         "grasps": torch.tensor([[30.0, 25.0, 20.0, 6.0, 0.3], [20.0, 20.0, 10.0, 5.0, -0.8],
+                                 [75.0, 40.0, 15.0, 6.0, 1.4]]),
+         "grasp_object": torch.tensor([0, 0, 1])}
+    coder = GraspCoder("cos_sin")
+    a = fit_target_stats([t], coder, seed=3)
+    b = fit_target_stats([t], coder, seed=3)
+    assert a.box_mean.shape == (4,) and a.grasp_std.shape == (6,)
+    assert (a.box_std > 0).all() and (a.grasp_std > 0).all()
+    assert torch.equal(a.grasp_mean, b.grasp_mean) and torch.equal(a.box_std, b.box_std)
+    empty = {**t, "grasps": torch.zeros(0, 5), "grasp_object": torch.zeros(0, dtype=torch.int64)}
+    with pytest.raises(ValueError, match="at least one object with grasps"):
+        fit_target_stats([empty], coder)
+
+
+def test_select_class_grasps_takes_the_predicted_class_block():
+    reg = torch.arange(2 * 3 * 5, dtype=torch.float32).reshape(2, 15)  # K = 3, D = 5
+    out = select_class_grasps(reg, torch.tensor([3, 1]), 5)
+    assert torch.equal(out[0], reg[0, 10:15]) and torch.equal(out[1], reg[1, 0:5])
+    with pytest.raises(ValueError, match="object classes 1..3"):
+        select_class_grasps(reg, torch.tensor([0, 1]), 5)
+
+
+def test_resize_grasps():
+    g = torch.tensor([[10.0, 20.0, 8.0, 4.0, 0.4], [5.0, 5.0, 6.0, 2.0, 0.0]])
+    twice = resize_grasps(g, (50, 60), (100, 120))
+    assert torch.allclose(twice, g * torch.tensor([2.0, 2.0, 2.0, 2.0, 1.0]), atol=1e-5)
+    squeezed = resize_grasps(g[1:], (50, 60), (25, 120))  # θ = 0: w along x, h along y
+    assert torch.allclose(squeezed, torch.tensor([[10.0, 2.5, 12.0, 1.0, 0.0]]), atol=1e-6)

@@ -1,0 +1,234 @@
+"""OOGNet wired end to end (thesis 4.4, Fig. 4.5): shapes, foreground-only grasp branch, empty
+targets, weights loading, export round trip and a tiny overfit, on the ResNet-18 profile with
+64×64 synthetic RGB-D scenes.
+
+Shapes: N images, R objects, G grasps, K classes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import torch
+from torchvision.models import resnet18
+
+from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
+from oognet.model.backbone import TwoStreamBackbone
+
+SIZE = 64
+SMALL = {"min_size": SIZE, "max_size": SIZE, "rois_per_image": 32, "rpn_post_nms_top_n": (100, 50)}
+
+
+@pytest.fixture(autouse=True)
+def one_thread() -> Iterator[None]:
+    """Single-threaded torch: on the shared 2-core machine more threads only oversubscribe."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    yield
+    torch.set_num_threads(threads)
+
+
+def scene(box: tuple[int, int, int, int], colour: tuple[int, int, int], label: int,
+          theta_rad: float) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+    """A coloured rectangle on grey, raised in the depth image, with two grasps."""
+    x1, y1, x2, y2 = box
+    rgb = torch.full((3, SIZE, SIZE), 40, dtype=torch.uint8)
+    rgb[:, y1:y2, x1:x2] = torch.tensor(colour, dtype=torch.uint8)[:, None, None]
+    depth = torch.full((3, SIZE, SIZE), 200, dtype=torch.uint8)
+    depth[:, y1:y2, x1:x2] = 90
+    cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
+    target = {"boxes": torch.tensor([box], dtype=torch.float32), "labels": torch.tensor([label]),
+              "grasps": torch.tensor([[cx, cy, 0.8 * (x2 - x1), 6.0, theta_rad],
+                                      [x1 + 4.0, cy, 5.0, 4.0, theta_rad + 0.5]]),
+              "grasp_object": torch.tensor([0, 0])}
+    return rgb, depth, target
+
+
+def empty_target() -> dict[str, torch.Tensor]:
+    return {"boxes": torch.zeros(0, 4), "labels": torch.zeros(0, dtype=torch.int64),
+            "grasps": torch.zeros(0, 5), "grasp_object": torch.zeros(0, dtype=torch.int64)}
+
+
+@pytest.fixture
+def batch() -> tuple[list[torch.Tensor], list[torch.Tensor], list[dict[str, torch.Tensor]]]:
+    scenes = [scene((10, 15, 40, 45), (220, 30, 30), 1, 0.0),
+              scene((25, 10, 55, 35), (30, 200, 40), 2, 1.2)]
+    return [s[0] for s in scenes], [s[1] for s in scenes], [s[2] for s in scenes]
+
+
+def small_model(**kwargs: object) -> OOGNet:
+    return oognet(2, backbone="resnet18", pretrained=False, **{**SMALL, **kwargs})
+
+
+def test_training_losses_and_eval_outputs(batch):
+    rgb, depth, targets = batch
+    model = small_model()
+    losses = model(rgb, depth, targets)
+    assert set(losses) == {"loss_objectness", "loss_rpn_box_reg", "loss_classifier",
+                           "loss_box_reg", "loss_grasp"}
+    assert all(v.ndim == 0 and torch.isfinite(v) for v in losses.values())
+    assert losses["loss_grasp"] > 0 and losses["loss_box_reg"] > 0
+    model.eval()
+    with torch.no_grad():
+        out = model(rgb, depth)
+    assert len(out) == 2
+    for det in out:
+        n = det["boxes"].shape[0]
+        assert det["boxes"].shape == (n, 4) and det["grasps"].shape == (n, 5)
+        assert det["labels"].shape == det["scores"].shape == (n,)
+        assert ((det["labels"] >= 1) & (det["labels"] <= 2)).all()
+        assert (det["grasps"][:, 2:4] > 0).all()
+
+
+def test_empty_target_image_trains_and_background_only_batch_has_no_box_or_grasp_loss(batch):
+    rgb, depth, targets = batch
+    model = small_model()
+    mixed = model(rgb, depth, [targets[0], empty_target()])
+    assert all(torch.isfinite(v) for v in mixed.values())
+    calls = []
+    model.roi_heads.grasp_head.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
+    empty = model(rgb, depth, [empty_target(), empty_target()])
+    assert empty["loss_box_reg"].item() == 0.0 and empty["loss_grasp"].item() == 0.0
+    assert empty["loss_classifier"] > 0
+    assert calls == []  # no foreground ROI: the grasp branch does not run
+
+
+def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
+    rgb, depth, targets = batch
+    model = small_model()
+    heads = model.roi_heads
+    sampled, calls = [], []
+    select = heads.select_training_samples
+
+    def spy(proposals, targets):
+        out = select(proposals, targets)
+        sampled.append(torch.cat(out[2]))
+        return out
+
+    heads.select_training_samples = spy
+    heads.grasp_head.register_forward_hook(lambda m, i, o: calls.append(i[0].shape[0]))
+    model(rgb, depth, targets)
+    n_fg = int((sampled[0] >= 1).sum())
+    assert 0 < n_fg < sampled[0].numel()
+    assert calls == [n_fg]  # every object has grasps, so every foreground ROI, nothing else
+    model.eval()
+    calls.clear()
+    with torch.no_grad():
+        out = model(rgb, depth)
+    assert calls == [sum(d["boxes"].shape[0] for d in out)]
+
+
+def test_cos_sin_encoding_outputs_six_codes_per_class(batch):
+    rgb, depth, targets = batch
+    model = small_model(angle_encoding="cos_sin")
+    assert model.roi_heads.grasp_head.fc[-1].out_features == 6 * 2
+    assert torch.isfinite(model(rgb, depth, targets)["loss_grasp"])
+    model.eval()
+    with torch.no_grad():
+        assert model(rgb, depth)[0]["grasps"].shape[1] == 5
+
+
+def test_bad_inputs_raise_clear_errors(batch):
+    rgb, depth, targets = batch
+    model = small_model()
+    with pytest.raises(TypeError, match="lists of"):
+        model(rgb[0], depth[0], targets)
+    with pytest.raises(ValueError, match="both be"):
+        model([rgb[0]], [depth[0][:, :32]], targets[:1])
+    with pytest.raises(ValueError, match="lacks"):
+        model(rgb, depth, [{"boxes": t["boxes"], "labels": t["labels"]} for t in targets])
+    with pytest.raises(ValueError, match="backbone must be one of"):
+        oognet(2, backbone="vgg16", pretrained=False)
+    with pytest.raises(ValueError, match="unknown oognet options"):
+        oognet(2, backbone="resnet18", pretrained=False, min_sise=64)
+
+
+def test_missing_weights_file_explains_what_to_do(tmp_path: Path):
+    missing = tmp_path / "resnet18.pth"
+    with pytest.raises(FileNotFoundError, match="not found") as err:
+        oognet(2, backbone="resnet18", weights_path=missing)
+    assert str(missing) in str(err.value) and "pretrained=False" in str(err.value)
+    with pytest.raises(FileNotFoundError, match="no weights_path"):
+        oognet(2, backbone="resnet18")
+    with pytest.raises(ValueError, match="pretrained=False"):
+        oognet(2, backbone="resnet18", weights_path=missing, pretrained=False)
+
+
+def test_local_weights_go_into_both_streams_and_the_grasp_trunk(tmp_path: Path):
+    net = resnet18(weights=None)
+    path = tmp_path / "resnet18.pth"
+    torch.save(net.state_dict(), path)
+    model = oognet(2, backbone="resnet18", weights_path=path)
+    assert model.config["norm"] == "frozen_bn"
+    conv = net.conv1.weight
+    assert torch.equal(model.backbone.rgb_stream[0].weight, conv)
+    assert torch.equal(model.backbone.depth_stream[0].weight, conv)
+    assert model.backbone.rgb_stream[0].weight is not model.backbone.depth_stream[0].weight
+    trunk = model.roi_heads.grasp_head.trunk
+    assert torch.equal(trunk[0].conv1.weight, net.layer3[1].conv1.weight)  # layer3[1:] first
+    assert torch.equal(trunk[-1][-1].conv2.weight, net.layer4[-1].conv2.weight)
+
+
+def test_resnet18_split_shapes():
+    model = small_model()
+    assert model.backbone.out_channels == 256
+    feats = model.backbone(torch.zeros(1, 6, SIZE, SIZE))["0"]
+    assert feats.shape == (1, 256, SIZE // 8, SIZE // 8)
+    assert model.roi_heads.grasp_head.trunk(torch.zeros(2, 256, 14, 14)).shape == (2, 512, 7, 7)
+
+
+def test_resnet101_profile_matches_the_thesis_shapes():
+    model = oognet(5, backbone="resnet101", pretrained=False)
+    assert isinstance(model.backbone, TwoStreamBackbone)
+    assert model.backbone.out_channels == 1024
+    trunk = model.roi_heads.grasp_head.trunk
+    assert len(trunk) == 14 + 1 and len(trunk[-1]) == 3  # layer3[9:] + layer4 (3 blocks)
+    assert trunk[0].conv1.in_channels == 1024 and trunk[0].downsample is None
+    assert model.rpn.head.cls_logits.out_channels == 9
+    assert model.roi_heads.grasp_head.fc[-1].out_features == 5 * 5
+    n_params = sum(p.numel() for p in model.parameters())
+    assert 55e6 < n_params < 65e6
+    with torch.no_grad():
+        feats = model.backbone.eval()(torch.zeros(1, 6, 224, 224))["0"]
+    assert feats.shape == (1, 1024, 28, 28)  # 4.4.1
+
+
+def test_export_round_trip_keeps_stats_config_and_outputs(batch, tmp_path: Path):
+    rgb, depth, targets = batch
+    model = small_model(angle_encoding="cos_sin")
+    model.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
+    path = save_oognet(model, tmp_path / "ckpt" / "oognet.pt")
+    assert sorted(p.name for p in path.parent.iterdir()) == ["oognet.pt"]  # no temp file left
+    loaded = load_oognet(path)
+    assert loaded.config == model.config
+    for name in ("box_mean", "box_std", "grasp_mean", "grasp_std"):
+        assert torch.equal(getattr(loaded.roi_heads, name), getattr(model.roi_heads, name))
+    assert not torch.equal(model.roi_heads.grasp_std, torch.ones(6))
+    model.eval()
+    with torch.no_grad():
+        a, b = model(rgb, depth), loaded(rgb, depth)
+    for da, db in zip(a, b, strict=True):
+        for key in ("boxes", "labels", "scores", "grasps"):
+            assert torch.allclose(da[key].float(), db[key].float(), atol=1e-5)
+
+
+@pytest.mark.slow
+def test_tiny_model_overfits_two_scenes(batch):
+    rgb, depth, targets = batch
+    model = small_model()
+    model.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
+    history = []
+    for _ in range(30):
+        losses = model(rgb, depth, targets)
+        total = sum(losses.values())
+        optimiser.zero_grad()
+        total.backward()
+        optimiser.step()
+        history.append(total.item())
+    assert all(math.isfinite(v) for v in history)
+    assert sum(history[-5:]) / 5 < 0.5 * history[0]
