@@ -29,4 +29,4 @@ def test_table_4_1_script_on_sklearn_rows(tmp_path):
     # MI: 3 classes, chance 33 %; the CSP + SVM rows must learn
     assert float(table[("MI", "LSVM")]["kappa"]) > 0.3
     assert "| MI | CSP + CNN | not run |" in proc.stdout
-    assert "Table 4.3" in proc.stdout and "| MI | ca | 2 |" in proc.stdout
+    assert "Table 4.3" in proc.stdout and "| MI | ca | KSVM-RBF (" in proc.stdout

@@ -25,16 +25,17 @@ def _single_trial_s(estimator: BaseEstimator, X: np.ndarray, n_trials: int = 20)
     return float(np.median(times))
 
 
-def evaluate_estimator(make: Callable[[], BaseEstimator], epochs: SubjectEpochs,
+def evaluate_estimator(make: Callable[[SubjectEpochs], BaseEstimator], epochs: SubjectEpochs,
                        protocol: str = "session", runs: int = 5, n_folds: int = 5,
                        seed: int = 0) -> list[dict]:
-    """Fit a fresh ``make()`` per run on the training trials, score it on the test trials;
-    one row per run with CA, TPR, FPR, kappa, training time and single-trial time."""
+    """Fit a fresh ``make(epochs)`` per run on the training trials (the factory sees the
+    epochs for their sampling rate and classes, never their labels' split), score it on the
+    test trials; one row per run with CA, TPR, FPR, kappa, training and single-trial time."""
     rows = []
     for run in range(runs):
         train, test = train_test_indices(epochs.y, epochs.session, protocol, run,
                                          n_folds=n_folds, seed=seed)
-        est = clone(make())
+        est = clone(make(epochs))
         t0 = time.perf_counter()
         est.fit(epochs.X[train], epochs.y[train])
         train_s = time.perf_counter() - t0

@@ -1,0 +1,123 @@
+"""Machinery shared by the scripts that reproduce the thesis' classifier tables (2.4, 2.5,
+2.10-2.13, 4.1, 4.3): rows that are scikit-learn pipelines or ``train.py`` experiments, run
+within subject on one data description, summarised next to the thesis' values."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from hydra.utils import instantiate
+from sklearn.base import BaseEstimator
+from tqdm.auto import tqdm
+
+from eegnets.config import compose_run_config
+from eegnets.epochs import Paradigm, SubjectEpochs, load_subject_epochs
+from eegnets.evaluation import evaluate_estimator
+from eegnets.stats import friedman_test
+from eegnets.training import run_experiment
+
+METRICS = ("ca", "tpr", "fpr", "kappa")
+
+
+@dataclass(frozen=True)
+class Row:
+    """A table row: a pipeline factory ``make(epochs)`` or a train.py ``experiment``; the
+    thesis' values by metric name; rows with neither are reported as "not run"."""
+
+    signal: str
+    name: str
+    thesis: dict[str, float]
+    make: Callable[[SubjectEpochs], BaseEstimator] | None = None
+    experiment: str | None = None
+
+    @property
+    def runnable(self) -> bool:
+        return self.make is not None or self.experiment is not None
+
+
+def data_overrides(data: str, subjects: Sequence[int], runs: int,
+                   extra: Sequence[str] = ()) -> list[str]:
+    """Hydra overrides selecting a data description, subjects and runs."""
+    return [f"data={data}", f"runs={runs}", f"data.subjects=[{','.join(map(str, subjects))}]",
+            *extra]
+
+
+def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int], runs: int,
+             seed: int, out: Path) -> list[dict]:
+    """Every runnable row on the data of ``overrides``; one dict per subject x run with the
+    row's ``signal`` and ``classifier`` name added."""
+    cfg = compose_run_config(overrides, out)
+    source, paradigm = instantiate(cfg.data.source), Paradigm.from_config(cfg.data.paradigm)
+    epochs = [load_subject_epochs(source, s, paradigm) for s in tqdm(subjects, desc="data")]
+    results = []
+    for row in tqdm([r for r in rows if r.runnable], desc="rows"):
+        if row.make is not None:
+            split = cfg.data.split
+            runs_ = [r for e in epochs for r in evaluate_estimator(
+                row.make, e, split.protocol, runs, split.n_folds, seed)]
+        else:
+            run_dir = out / row.experiment
+            row_cfg = compose_run_config([f"experiment={row.experiment}", *overrides,
+                                          f"seed={seed}"], run_dir)
+            runs_ = [{k: v for k, v in r.items() if k != "confusion"}
+                     for r in run_experiment(row_cfg, run_dir).rows]
+        results += [{"signal": row.signal, "classifier": row.name, **r} for r in runs_]
+    return results
+
+
+def subject_means(results: Sequence[dict], signal: str, names: Sequence[str],
+                  key: str) -> np.ndarray:
+    """(subjects, classifiers) mean over runs of ``key``."""
+    subjects = sorted({r["subject"] for r in results if r["signal"] == signal})
+    return np.array([[np.mean([r[key] for r in results if r["signal"] == signal
+                               and r["classifier"] == n and r["subject"] == s])
+                      for n in names] for s in subjects])
+
+
+def comparison_table(rows: Sequence[Row], results: Sequence[dict],
+                     metrics: Sequence[str] = METRICS) -> tuple[list[dict], str]:
+    """One line per row: the mean over subjects of per-subject means (CA with ± std across
+    subjects) next to the thesis' values. Returns CSV rows and Markdown."""
+    head = " | ".join(metrics)
+    lines = [f"| signal | classifier | {head} | thesis {head} |",
+             "|" + "---|" * (2 + 2 * len(metrics))]
+    table = []
+    for row in rows:
+        ref = " | ".join(f"{row.thesis[m]:g}" if m in row.thesis else "–" for m in metrics)
+        if not any(r["classifier"] == row.name and r["signal"] == row.signal for r in results):
+            lines.append(f"| {row.signal} | {row.name} | " + " | ".join(
+                ["not run"] + [""] * (len(metrics) - 1)) + f" | {ref} |")
+            continue
+        means = {m: subject_means(results, row.signal, [row.name], m)[:, 0] for m in metrics}
+        cells = [f"{means[m].mean():.2f}" + (f" (±{means[m].std():.2f})" if m == "ca" else "")
+                 for m in metrics]
+        lines.append(f"| {row.signal} | {row.name} | " + " | ".join(cells) + f" | {ref} |")
+        table.append({"signal": row.signal, "classifier": row.name,
+                      **{m: float(means[m].mean()) for m in metrics},
+                      "ca_std_subjects": float(means["ca"].std()) if "ca" in means else "",
+                      **{f"thesis_{m}": row.thesis.get(m, "") for m in metrics}})
+    return table, "\n".join(lines) + "\n"
+
+
+def friedman_table(results: Sequence[dict], signals: Sequence[str],
+                   thesis: dict[tuple[str, str], str], keys: Sequence[str] = ("ca", "kappa")
+                   ) -> str:
+    """Friedman tests (eq. 2.34 / 4.17) over subjects for each signal and metric, Markdown,
+    with the rank sums and the thesis' statistic / critical value beside ours."""
+    lines = ["| signal | parameter | classifiers (rank sum) | χ²_F | critical (df) | H0 | "
+             "thesis χ²_F / critical |", "|---|---|---|---|---|---|---|"]
+    for signal in signals:
+        names = sorted({r["classifier"] for r in results if r["signal"] == signal})
+        n_subjects = len({r["subject"] for r in results if r["signal"] == signal})
+        if len(names) < 2 or n_subjects < 2:
+            continue
+        for key in keys:
+            f = friedman_test(subject_means(results, signal, names, key))
+            ranks = ", ".join(f"{n} ({s:g})" for n, s in zip(names, f.rank_sums, strict=True))
+            lines.append(f"| {signal} | {key} | {ranks} | {f.chi2_f:.2f} | {f.critical:.2f} "
+                         f"({f.dof}) | {'rejected' if f.rejected else 'accepted'} | "
+                         f"{thesis.get((signal, key), '–')} |")
+    return "\n".join(lines) + "\n"
