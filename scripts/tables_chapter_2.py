@@ -5,6 +5,8 @@ Friedman tests).
 
     python scripts/tables_chapter_2.py                              # synthetic, 10 x 5 runs
     python scripts/tables_chapter_2.py --subjects 1 2 3 --runs 2    # quicker
+    python scripts/tables_chapter_2.py --signals MI --data MI=physionet_mi \
+        --override data.root=/data/eegmmidb "data.paradigm.classes=[left,right,rest]" ...
 
 The decoders follow 2.4: SSVEP = Welch power at the stimulus grid (198 features, 2.4.2.2)
 -> PSO selection (2.4.2.3) -> hierarchical linear SVM (2.4.2.4, here over the three
@@ -107,20 +109,27 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--signals", nargs="+", default=list(DATA), choices=list(DATA))
+    ap.add_argument("--data", nargs="*", default=[], help="SIGNAL=data_config, e.g. "
+                    "MI=physionet_mi (the synthetic defaults' overrides are then dropped)")
+    ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
     ap.add_argument("--out", type=Path, default=Path("outputs/tables_chapter_2"))
     args = ap.parse_args()
+    chosen_data = dict(item.split("=", 1) for item in args.data)
 
     results: list[dict] = []
     rank_rows = []
     for signal in args.signals:
         data, extra = DATA[signal]
+        if signal in chosen_data:
+            data, extra = chosen_data[signal], []
         rows = [Row(signal, "proposed", {}, make=_proposed(signal))]
         rows += [Row(signal, name, {}, make=_with(signal, clf))
                  for name, (clf, _) in RANK_ROWS[signal].items()]
         if signal == "MI":
             rows += list(TABLE_2_4)
         rank_rows += rows[1:1 + len(RANK_ROWS[signal])]
-        results += run_rows(rows, data_overrides(data, args.subjects, args.runs, extra),
+        results += run_rows(rows, data_overrides(data, args.subjects, args.runs,
+                                                 [*extra, *args.override]),
                             args.subjects, args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
 
