@@ -4,7 +4,7 @@ the thesis' value.
 
     python scripts/table_4_1.py                                  # synthetic, 10 subjects x 5
     python scripts/table_4_1.py --subjects 1 2 3 --runs 2        # quicker
-    python scripts/table_4_1.py --mi-data physionet_mi --p300-data none \\
+    python scripts/table_4_1.py --signals MI --data MI=physionet_mi \\
         --override data.root=/data/eegmmidb                      # a real MI dataset
 
 Rows are scikit-learn pipelines (features + classifier, ``eegnets.evaluation``) or CNN
@@ -16,9 +16,7 @@ per-run ``rows.csv`` into --out.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable
-from pathlib import Path
 
 from sklearn.base import BaseEstimator
 from sklearn.pipeline import make_pipeline
@@ -29,8 +27,17 @@ from eegnets.features.samples import DecimatedSamples
 from eegnets.io import atomic_write_text
 from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import write_csv
-from eegnets.tables import METRICS, Row, comparison_table, data_overrides, friedman_table, run_rows
+from eegnets.tables import (
+    METRICS,
+    Row,
+    comparison_table,
+    friedman_table,
+    run_rows,
+    signal_overrides,
+    table_parser,
+)
 
+DATA = {"MI": ("synthetic_mi", ()), "P300": ("synthetic_p300", ())}
 THESIS_4_3 = {("MI", "ca"): "71.52 / 16.91", ("MI", "kappa"): "61.66 / 16.91",
               ("P300", "ca"): "65.13 / 15.50", ("P300", "kappa"): "33.03 / 15.50"}
 
@@ -75,29 +82,20 @@ ROWS = (
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
-    ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--mi-data", default="synthetic_mi", help="data config, or 'none'")
-    ap.add_argument("--p300-data", default="synthetic_p300", help="data config, or 'none'")
-    ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
+    ap = table_parser(__doc__.splitlines()[0], list(DATA), "outputs/table_4_1")
     ap.add_argument("--rows", nargs="*", default=[], help="only these classifier names")
-    ap.add_argument("--out", type=Path, default=Path("outputs/table_4_1"))
     args = ap.parse_args()
 
     results: list[dict] = []
-    for signal, data in (("MI", args.mi_data), ("P300", args.p300_data)):
-        if data == "none":
-            continue
+    for signal in args.signals:
         rows = [r for r in ROWS if r.signal == signal and (not args.rows or r.name in args.rows)]
-        results += run_rows(rows, data_overrides(data, args.subjects, args.runs, args.override),
-                            args.subjects, args.runs, args.seed, args.out / signal)
+        results += run_rows(rows, signal_overrides(args, signal, DATA), args.subjects,
+                            args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
     table, md = comparison_table(ROWS, results)
     write_csv(args.out / "table_4_1.csv", table)
     atomic_write_text(args.out / "table_4_1.md", md)
-    md43 = friedman_table(results, ("MI", "P300"), THESIS_4_3)
+    md43 = friedman_table(results, args.signals, THESIS_4_3)
     atomic_write_text(args.out / "table_4_3.md", md43)
     print("\nTable 4.1 (ours: mean over subjects of per-subject means; ± std across subjects)\n")
     print(md)

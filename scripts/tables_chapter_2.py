@@ -19,9 +19,7 @@ Writes CSV and Markdown for each table into --out.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable
-from pathlib import Path
 
 from sklearn.base import BaseEstimator
 from sklearn.pipeline import make_pipeline
@@ -33,7 +31,14 @@ from eegnets.features.ssvep import SpectralPowerFeatures
 from eegnets.io import atomic_write_text
 from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import subject_table_markdown, summarize_subjects, write_csv
-from eegnets.tables import Row, comparison_table, data_overrides, friedman_table, run_rows
+from eegnets.tables import (
+    Row,
+    comparison_table,
+    friedman_table,
+    run_rows,
+    signal_overrides,
+    table_parser,
+)
 
 Factory = Callable[[SubjectEpochs], BaseEstimator]
 MI_WITH_REST = ["data.source.classes=[left,right,rest]",
@@ -104,32 +109,19 @@ THESIS_2_10 = {("SSVEP", "ca"): "35.76 / 9.48", ("MI", "ca"): "38.56 / 9.48",
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
-    ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--signals", nargs="+", default=list(DATA), choices=list(DATA))
-    ap.add_argument("--data", nargs="*", default=[], help="SIGNAL=data_config, e.g. "
-                    "MI=physionet_mi (the synthetic defaults' overrides are then dropped)")
-    ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
-    ap.add_argument("--out", type=Path, default=Path("outputs/tables_chapter_2"))
-    args = ap.parse_args()
-    chosen_data = dict(item.split("=", 1) for item in args.data)
+    args = table_parser(__doc__.splitlines()[0], list(DATA), "outputs/tables_chapter_2"
+                        ).parse_args()
 
     results: list[dict] = []
     rank_rows = []
     for signal in args.signals:
-        data, extra = DATA[signal]
-        if signal in chosen_data:
-            data, extra = chosen_data[signal], []
         rows = [Row(signal, "proposed", {}, make=_proposed(signal))]
         rows += [Row(signal, name, {}, make=_with(signal, clf))
                  for name, (clf, _) in RANK_ROWS[signal].items()]
         if signal == "MI":
             rows += list(TABLE_2_4)
         rank_rows += rows[1:1 + len(RANK_ROWS[signal])]
-        results += run_rows(rows, data_overrides(data, args.subjects, args.runs,
-                                                 [*extra, *args.override]),
+        results += run_rows(rows, signal_overrides(args, signal, DATA),
                             args.subjects, args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
 

@@ -16,9 +16,7 @@ single dominant peak) counts as an error.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable
-from pathlib import Path
 
 from sklearn.base import BaseEstimator
 from sklearn.pipeline import make_pipeline
@@ -31,7 +29,7 @@ from eegnets.features.ssvep import CCAClassifier, SinglePeakDetector
 from eegnets.io import atomic_write_text
 from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import subject_table_markdown, summarize_subjects, write_csv
-from eegnets.tables import METRICS, Row, comparison_table, data_overrides, run_rows
+from eegnets.tables import METRICS, Row, comparison_table, run_rows, signal_overrides, table_parser
 
 Factory = Callable[[SubjectEpochs], BaseEstimator]
 LEFT_RIGHT = ["data.source.classes=[left,right]", "data.paradigm.classes=[left,right]",
@@ -103,26 +101,13 @@ CHOSEN = {"MI": ("CSP+KSVM-RBF", "Table 3.2"), "ErrP": ("AAR+LSVM", "Table 3.3")
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
-    ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--signals", nargs="+", default=list(DATA), choices=list(DATA))
-    ap.add_argument("--data", nargs="*", default=[], help="SIGNAL=data_config, e.g. "
-                    "MI=physionet_mi (the synthetic defaults' overrides are then dropped)")
-    ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
-    ap.add_argument("--out", type=Path, default=Path("outputs/tables_chapter_3"))
-    args = ap.parse_args()
-    chosen_data = dict(item.split("=", 1) for item in args.data)
+    args = table_parser(__doc__.splitlines()[0], list(DATA), "outputs/tables_chapter_3"
+                        ).parse_args()
 
     results: list[dict] = []
     for signal in args.signals:
-        data, extra = DATA[signal]
-        if signal in chosen_data:
-            data, extra = chosen_data[signal], []
         results += run_rows([r for r in ROWS if r.signal == signal],
-                            data_overrides(data, args.subjects, args.runs,
-                                           [*extra, *args.override]),
+                            signal_overrides(args, signal, DATA),
                             args.subjects, args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
     table, md = comparison_table([r for r in ROWS if r.signal in args.signals], results)

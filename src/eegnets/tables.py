@@ -4,7 +4,8 @@ within subject on one data description, summarised next to the thesis' values.""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import argparse
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,11 +39,30 @@ class Row:
         return self.make is not None or self.experiment is not None
 
 
-def data_overrides(data: str, subjects: Sequence[int], runs: int,
-                   extra: Sequence[str] = ()) -> list[str]:
-    """Hydra overrides selecting a data description, subjects and runs."""
-    return [f"data={data}", f"runs={runs}", f"data.subjects=[{','.join(map(str, subjects))}]",
-            *extra]
+def table_parser(description: str, signals: Sequence[str], out: str
+                 ) -> argparse.ArgumentParser:
+    """Command-line options shared by the table scripts (subjects, runs, seed, signals, data
+    choice per signal, Hydra overrides, output folder)."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--signals", nargs="+", default=list(signals), choices=list(signals))
+    ap.add_argument("--data", nargs="*", default=[], help="SIGNAL=data_config, e.g. "
+                    "MI=physionet_mi (the synthetic default's own overrides are then dropped)")
+    ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
+    ap.add_argument("--out", type=Path, default=Path(out))
+    return ap
+
+
+def signal_overrides(args: argparse.Namespace, signal: str,
+                     defaults: Mapping[str, tuple[str, Sequence[str]]]) -> list[str]:
+    """Hydra overrides for ``signal``: its default data description and overrides, or the
+    ``--data SIGNAL=config`` choice, then subjects, runs and ``--override``."""
+    chosen = dict(item.split("=", 1) for item in args.data)
+    data, extra = (chosen[signal], ()) if signal in chosen else defaults[signal]
+    return [f"data={data}", f"runs={args.runs}",
+            f"data.subjects=[{','.join(map(str, args.subjects))}]", *extra, *args.override]
 
 
 def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int], runs: int,
