@@ -9,8 +9,10 @@ the thesis' value.
 
 Rows are scikit-learn pipelines (features + classifier, ``eegnets.evaluation``) or CNN
 experiments of ``train.py`` (``eegnets.training``), both on the same subjects, split
-protocol and runs. Rows whose method is not implemented yet are printed with the thesis'
-value and "not run". Writes ``table_4_1.csv``, ``table_4_1.md``, ``table_4_3.md`` and the
+protocol and runs. "Features + CNN" rows feed feature maps (STFT log-power maps, stationary
+wavelet details, or the mRMR-selected samples as one row) to the same Fig. 4.2 CNN through
+``eegnets.classifiers.cnn.CNNClassifier``. A row left out with --rows is printed as "not
+run". Writes ``table_4_1.csv``, ``table_4_1.md``, ``table_4_3.md`` and the
 per-run ``rows.csv`` into --out.
 """
 
@@ -20,9 +22,13 @@ from collections.abc import Callable
 
 from sklearn.base import BaseEstimator
 from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
 
 from eegnets.classifiers import make_classifier
+from eegnets.classifiers.cnn import CNNClassifier
 from eegnets.epochs import SubjectEpochs
+from eegnets.features import MRMRSelector, STFTFeatures
+from eegnets.features.maps import FlattenMaps, WaveletMaps
 from eegnets.features.samples import DecimatedSamples
 from eegnets.io import atomic_write_text
 from eegnets.projections import LogVariance, OneVsRestCSP
@@ -65,8 +71,11 @@ ROWS = (
     _row("MI", "GT2FS", (90.65, 0.89, 0.04, 0.87), make=_csp("gt2fs")),
     _row("MI", "BPNN", (89.82, 0.86, 0.08, 0.82), make=_csp("mlp")),
     _row("MI", "CNN", (92.26, 0.92, 0.04, 0.89), experiment="mi_cnn"),
-    _row("MI", "STFT + CNN", (94.32, 0.94, 0.05, 0.90)),
-    _row("MI", "DWT + CNN", (94.75, 0.95, 0.04, 0.90)),
+    _row("MI", "STFT + CNN", (94.32, 0.94, 0.05, 0.90), make=lambda e: make_pipeline(
+        STFTFeatures(sfreq_hz=e.sfreq, flatten=False), FlattenMaps(),
+        CNNClassifier(kernel_time=(3, 3, 3), pool_time=(1, 1, 2)))),
+    _row("MI", "DWT + CNN", (94.75, 0.95, 0.04, 0.90), make=lambda e: make_pipeline(
+        WaveletMaps(level=3), CNNClassifier(kernel_time=(11, 7, 5), pool_time=(8, 4, 4)))),
     _row("MI", "CSP + CNN", (95.58, 0.96, 0.05, 0.91), experiment="mi_csp_cnn"),
     _row("P300", "SWLDA", (90.23, 0.84, 0.07, 0.83), make=_samples("swlda", scale=False)),
     _row("P300", "LSVM", (90.81, 0.86, 0.05, 0.86), make=_samples("lsvm",
@@ -76,7 +85,9 @@ ROWS = (
     _row("P300", "BPNN", (89.80, 0.84, 0.04, 0.86), make=_samples("mlp")),
     _row("P300", "CNN", (93.95, 0.90, 0.04, 0.90), experiment="p300_cnn"),
     _row("P300", "ICA + CNN", (95.12, 0.91, 0.04, 0.90), experiment="p300_ica_cnn"),
-    _row("P300", "MRMR + CNN", (94.05, 0.90, 0.03, 0.89)),
+    _row("P300", "MRMR + CNN", (94.05, 0.90, 0.03, 0.89), make=lambda e: make_pipeline(
+        DecimatedSamples(step=5), StandardScaler(), MRMRSelector(n_features=20),
+        CNNClassifier(kernel_time=(5, 3, 3), pool_time=(2, 2, 2), max_epochs=15))),
     _row("P300", "PCA + CNN", (96.30, 0.91, 0.03, 0.90), experiment="p300_pca_cnn"),
 )
 
