@@ -1,8 +1,11 @@
 """Stability study of section 2.3.3 and the non-linear laws of section 5.2.
 
-Writes: stable K ranges for every (n, T, lambda) (gain_ranges.csv), the block-diagram readings
-checked against the quoted 0 < K < 23.56 (readings.csv), lambda maximising K/Ts (best_lambda.csv),
-root contours (Figs. 2.8, 2.10-2.18), the K/Ts surface (Fig. 2.9), the inner-loop step response
+Writes: root contours, i.e. the root loci over K = 2 v0 for several lambda, one panel per
+(n, T) (Figs. 2.10-2.18, root_contours.png; Fig. 2.8 with the fast motor pole,
+root_contour_full.png), with the stable K range, j-axis crossing and damping at K = 5 of every
+(n, T, lambda) (gain_ranges.csv), the block-diagram readings checked against the quoted
+0 < K < 23.56 (readings.csv), lambda maximising K/Ts (best_lambda.csv), the K/Ts surface
+(Fig. 2.9), the inner-loop step response
 (Fig. 2.7), the eq. 2.3 velocity profile against eq. 2.17's impulse-train response, and the
 chapter-5 phase plane with its describing-function prediction (nonlinear.csv).
 Usage: python scripts/control_stability.py [--out outputs/control/stability]
@@ -37,13 +40,19 @@ from system.control.reporting import write_csv  # noqa: E402
 from system.control.stability import (  # noqa: E402
     best_decay,
     block_diagram_readings,
+    closed_loop,
     k_over_ts,
+    least_damping,
+    outer_open_loop,
     root_contour,
-    stable_gain_range,
+    root_locus,
+    stability_boundary,
 )
 
 NS, TS = (1, 3, 5), (1.0, 2.0, 3.0)
 DECAYS = np.round(np.linspace(0.1, 3.0, 30), 3)
+CONTOUR_DECAYS = (0.1, 0.5, 1.0, 2.0, 3.0)  # one root locus per lambda in each panel
+NOMINAL_K = 5.0  # loop gain of the lambda sweep (inside every stable range of the grid)
 THESIS_EXAMPLE_K = 23.56  # section 2.3.3, n=3, T=1, lambda=0.5
 PERCEPTION_DELAY_S = 0.367 + 0.108  # Table 2.6 mean P300 latency + Table 2.5 P300 CT
 
@@ -54,44 +63,70 @@ def save(fig: plt.Figure, path: Path) -> None:
     plt.close(fig)
 
 
-def gain_ranges(out: Path) -> list[dict]:
-    rows = [
-        {
-            "n": n,
-            "T_s": t,
-            "lambda": lam,
-            "K_max": round(stable_gain_range(BrainControllerParams(n, t, lam)), 3),
-        }
-        for n in NS
-        for t in TS
-        for lam in (0.1, 0.5, 1.0, 2.0, 3.0)
-    ]
-    write_csv(out / "gain_ranges.csv", rows)
+def draw_root_contour(ax: plt.Axes, n: int, t: float) -> list[dict]:
+    """Root loci over K in [0, 1.5 K_max] for each lambda and the lambda sweep at K = 5 (grey).
+
+    Stars: the j-axis crossing at K_max; crosses: open-loop poles; circles: zeros.
+    """
+    cmap = plt.get_cmap("viridis")
+    rows = []
+    for i, lam in enumerate(CONTOUR_DECAYS):
+        p = BrainControllerParams(n, t, lam)
+        k_max, w = stability_boundary(outer_open_loop(p))
+        loci = root_locus(p, np.linspace(0.0, 1.5 * k_max, 400))
+        color = cmap(i / (len(CONTOUR_DECAYS) - 1))
+        ax.plot(loci.real, loci.imag, color=color, lw=1)
+        ax.plot([], [], color=color, label=f"lambda={lam:g}: K<{k_max:.1f}")
+        ax.plot(loci[0].real, loci[0].imag, "x", color=color)
+        ax.plot([0, 0], [w, -w], "*", color=color, ms=9)
+        damping = least_damping(closed_loop(p, NOMINAL_K).poles())
+        rows.append(
+            {
+                "n": n,
+                "T_s": t,
+                "lambda": lam,
+                "K_max": round(k_max, 3),
+                "crossing_rad_s": round(w, 3),
+                f"damping_at_K{NOMINAL_K:g}": round(damping, 3),
+            }
+        )
+    zeros = outer_open_loop(BrainControllerParams(n, t, CONTOUR_DECAYS[0])).zeros()
+    ax.plot(zeros.real, zeros.imag, "o", mfc="none", color="k")
+    sweep = root_contour(BrainControllerParams(n, t, DECAYS[0]), DECAYS, NOMINAL_K)
+    ax.plot(sweep.real.ravel(), sweep.imag.ravel(), ".", color="grey", ms=3)
+    ax.axvline(0, color="k", lw=0.5)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_title(f"n={n}, T={t:g} s")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Im")
+    ax.legend(fontsize=7, loc="upper left")
     return rows
 
 
-def root_contours(out: Path) -> None:
-    """Closed-loop poles as lambda grows, at K = 5 (inside every stable range of the grid)."""
-    fig, axes = plt.subplots(3, 3, figsize=(12, 11), layout="constrained")
+def root_contours(out: Path) -> list[dict]:
+    """Figs. 2.10-2.18 (fast motor pole left out, as in the thesis) and Fig. 2.8 (full view)."""
+    fig, axes = plt.subplots(3, 3, figsize=(15, 13))
+    rows = []
     for i, n in enumerate(NS):
         for j, t in enumerate(TS):
-            poles = root_contour(BrainControllerParams(n, t, 0.1), DECAYS, gain_k=5.0)
-            ax = axes[i, j]
-            sc = ax.scatter(
-                poles.real.ravel(),
-                poles.imag.ravel(),
-                s=6,
-                c=np.repeat(DECAYS, poles.shape[1]),
-                cmap="viridis",
-            )
-            ax.axvline(0, color="k", lw=0.5)
-            ax.set_xlim(-8, 1)
-            ax.set_title(f"n={n}, T={t:g} s (K=5)")
-            ax.set_xlabel("Re")
-            ax.set_ylabel("Im")
-    fig.colorbar(sc, ax=axes, label="lambda (1/s)", shrink=0.6)
-    fig.savefig(out / "root_contours.png", dpi=120)
-    plt.close(fig)
+            rows += draw_root_contour(axes[i, j], n, t)
+            axes[i, j].set_xlim(-8, 3)
+            axes[i, j].set_ylim(-9, 9)
+    fig.suptitle(
+        f"Root contours: loci over K = 2 v0 per lambda; grey: poles at K = {NOMINAL_K:g} for "
+        f"lambda {DECAYS[0]:g}-{DECAYS[-1]:g}"
+    )
+    save(fig, out / "root_contours.png")
+    write_csv(out / "gain_ranges.csv", rows)
+    fig, ax = plt.subplots(figsize=(8, 6))
+    draw_root_contour(ax, 3, 1.0)
+    fast = outer_open_loop(BrainControllerParams(3, 1.0, 0.5)).poles().real.min()
+    ax.plot(fast, 0, "s", ms=14, mfc="none", color="red", label=f"motor pole {fast:.1f}")
+    ax.set_xlim(-20, 3)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("Root loci of the complete system, n=3, T=1 s, increasing lambda (Fig. 2.8)")
+    save(fig, out / "root_contour_full.png")
+    return rows
 
 
 def k_over_ts_surface(out: Path) -> list[dict]:
@@ -202,8 +237,7 @@ def main() -> None:
         for k, v in block_diagram_readings(example).items()
     ]
     write_csv(args.out / "readings.csv", readings)
-    ranges = gain_ranges(args.out)
-    root_contours(args.out)
+    ranges = root_contours(args.out)
     best = k_over_ts_surface(args.out)
     inner_step_and_profiles(args.out)
     nonlin = nonlinear_study(args.out)
@@ -213,13 +247,28 @@ def main() -> None:
         print(f"| {r['reading']} | {r['K_max']} | {r['thesis_K_max']} |")
     print(
         "\n## K_max over (n, T, lambda)\n\n| n | T s | "
-        + " | ".join(f"lambda={lam}" for lam in (0.1, 0.5, 1.0, 2.0, 3.0))
+        + " | ".join(f"lambda={lam}" for lam in CONTOUR_DECAYS)
         + " |\n|---|---|---|---|---|---|---|"
     )
     for n in NS:
         for t in TS:
             ks = [r["K_max"] for r in ranges if r["n"] == n and r["T_s"] == t]
             print(f"| {n} | {t:g} | " + " | ".join(str(k) for k in ks) + " |")
+    damping = f"damping_at_K{NOMINAL_K:g}"
+    print(
+        f"\n## Root contours: j-axis crossing w (rad/s) at K_max / least damping ratio at "
+        f"K = {NOMINAL_K:g}\n\n| n | T s | "
+        + " | ".join(f"lambda={lam}" for lam in CONTOUR_DECAYS)
+        + " |\n|---|---|---|---|---|---|---|"
+    )
+    for n in NS:
+        for t in TS:
+            cells = [
+                f"{r['crossing_rad_s']} / {r[damping]}"
+                for r in ranges
+                if r["n"] == n and r["T_s"] == t
+            ]
+            print(f"| {n} | {t:g} | " + " | ".join(cells) + " |")
     print(
         "\n## lambda maximising K/Ts (v0 = 2.5)\n\n| n | T s | lambda* | K/Ts |\n|---|---|---|---|"
     )

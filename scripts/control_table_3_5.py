@@ -29,10 +29,11 @@ def plot_fuzzy(path) -> None:
     c = MamdaniController()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for name, mf in c.error_sets.items():
-        axes[0].plot(c.universe, mf(c.universe), label=name)
+        (line,) = axes[0].plot(c.universe, mf(c.universe), label=name)
+        axes[0].plot(c.universe, c.output_sets[name](c.universe), "--", color=line.get_color())
     for x in landmark_offsets_rad():
         axes[0].axvline(x, color="grey", lw=0.5)
-    axes[0].set_xlabel("error / displacement (rad); grey: landmark LEDs")
+    axes[0].set_xlabel("error (solid) / displacement (dashed) (rad); grey: landmark LEDs")
     axes[0].set_ylabel("membership")
     axes[0].legend()
     e = np.linspace(-c.limit_rad, c.limit_rad, 241)

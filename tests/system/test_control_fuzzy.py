@@ -64,3 +64,13 @@ def test_sugeno_variant():
 def test_bad_limit():
     with pytest.raises(ValueError, match="limit_rad"):
         MamdaniController(limit_rad=0)
+
+
+def test_large_errors_are_corrected_without_overshooting_the_landmark():
+    # Output LP is the triangle (0.1, 0.25, 0.4): at e >= 0.25 only LP fires with alpha = 1, so
+    # the displacement is that triangle's centroid 0.25; at the 0.2 rad landmark SP (1/3) and
+    # LP (2/3) fire and the CoG stays near 0.2 (0.34 with the error sets' trapezoid).
+    c = MamdaniController()
+    for e in (0.3, 0.5):
+        assert c.displacement_rad(e) == pytest.approx(0.25, abs=1e-3)
+    assert 0.2 <= c.displacement_rad(0.2) < 0.22

@@ -9,7 +9,11 @@ from system.control.stability import (
     closed_loop,
     is_stable,
     k_over_ts,
+    least_damping,
+    outer_open_loop,
     root_contour,
+    root_locus,
+    stability_boundary,
     stable_gain_range,
 )
 
@@ -48,3 +52,30 @@ def test_root_contour_shape_and_k_over_ts():
     k, ts, ratio = k_over_ts(p, v0=2.5)
     assert k == pytest.approx(2 * 2.5 * (2 / 3) / (2 * (0.5 + 2 / 3)))  # G(0) of eq. 2.17
     assert 0 < ts < 100 and ratio == pytest.approx(k / ts)
+
+
+@pytest.mark.parametrize(("n", "t_s"), [(1, 1.0), (3, 2.0), (5, 3.0)])
+def test_root_locus_crosses_the_imaginary_axis_at_the_margin(n, t_s):
+    p = BrainControllerParams(n, t_s, 0.5)
+    k_max, w = stability_boundary(outer_open_loop(p))
+    loci = root_locus(p, [0.0, 5.0, 0.99 * k_max, 1.01 * k_max])
+    np.testing.assert_allclose(
+        np.sort_complex(loci[0]), np.sort_complex(outer_open_loop(p).poles())
+    )
+    np.testing.assert_allclose(
+        np.sort_complex(loci[1]), np.sort_complex(closed_loop(p, 5.0).poles()), atol=1e-9
+    )
+    assert loci[2].real.max() < 0 < loci[3].real.max()
+    crossing = closed_loop(p, k_max).poles()
+    assert np.min(np.abs(crossing - 1j * w)) < 1e-6  # the pair sits at +- j w
+
+
+def test_least_damping_and_its_growth_along_the_lambda_contour():
+    # a pole pair at -1 +- j has damping 1/sqrt(2); real poles only give 1
+    assert least_damping(np.array([-1 + 1j, -1 - 1j, -3])) == pytest.approx(2**-0.5)
+    assert least_damping(np.array([-1.0, -2.0])) == 1.0
+    # 2.3.3: relative stability improves with lambda (at K = 5, every (n, T) of the grid)
+    for n in (1, 3, 5):
+        for t_s in (1.0, 2.0, 3.0):
+            poles = root_contour(BrainControllerParams(n, t_s, 0.1), [0.1, 0.5, 1, 2, 3], 5.0)
+            assert np.all(np.diff([least_damping(row) for row in poles]) > 0)

@@ -4,6 +4,12 @@ A decoder detects a brain event with probability ``tpr`` after the event's physi
 latency plus the decoder's computation time, and raises false alarms at a rate derived from
 ``fpr`` per decision window. Defaults are the subject averages of Table 2.5 (SSVEP, MI, P300),
 the P300 latencies of Table 2.6 and the AAR+LSVM ErrP classifier of Table 3.1.
+
+Class decisions (SSVEP link selection, Table 2.2; MI direction, Table 2.3) can also be wrong:
+per decision window the decoder outputs the attended class with probability ``tpr``, one of the
+other ``k - 1`` classes with probability min((k - 1) fpr, 1 - tpr) (each wrong class is a false
+positive of that class), and nothing otherwise. With Table 2.5 this gives 0.08 = 1 - 0.92 for
+the 3-link SSVEP selection and 0.04 for the 2-class MI direction.
 """
 
 from __future__ import annotations
@@ -61,6 +67,26 @@ class DecoderModel:
         """False detection within ``dt_s`` for a Poisson process with P(>=1 per window) = fpr."""
         rate_per_s = -np.log1p(-min(self.fpr, 1 - 1e-12)) / self.window_s
         return bool(rng.random() < rate_per_s * dt_s)
+
+    def wrong_class_prob(self, n_classes: int) -> float:
+        """P(a wrong class) per decision window: min((k - 1) fpr, 1 - tpr), k = ``n_classes``."""
+        if n_classes < 2:
+            raise ValueError(f"{self.name}: n_classes must be >= 2, got {n_classes}")
+        return min((n_classes - 1) * self.fpr, 1.0 - self.tpr)
+
+    def decide(self, rng: np.random.Generator, n_classes: int) -> tuple[float, bool]:
+        """(time to the first class decision, whether it is the attended class).
+
+        Windows of (window + CT) repeat until the decoder commits; the time is inf if it never
+        does (tpr = 0 and fpr = 0).
+        """
+        wrong = self.wrong_class_prob(n_classes)
+        p_decide = self.tpr + wrong
+        if p_decide <= 0:
+            return float("inf"), False
+        windows = int(rng.geometric(min(p_decide, 1.0)))
+        correct = bool(rng.random() * p_decide < self.tpr)
+        return windows * (self.window_s + self.compute_s), correct
 
     def with_rates(self, tpr: float, fpr: float, compute_s: float | None = None) -> DecoderModel:
         """Copy with measured rates (and optionally compute time)."""

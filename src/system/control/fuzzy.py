@@ -5,8 +5,11 @@ LARGE POSITIVE (SP, LP), SMALL and LARGE NEGATIVE (SN, LN). The thesis' figures 
 numbers, so the breakpoints are ours (radians): NZ spans +-0.1 rad (~ +-6 deg) and overlaps SP/SN
 half-way, so that small landmark errors (0.02-0.05 rad) give small corrections; SP peaks at 0.1 rad
 and LP saturates from 0.25 rad, the range of overshoots the ErrP-stopped links show. The
-displacement sets use the same breakpoints, so the five rules (identity map, section 3.4.1)
-ask for a displacement about equal to the estimated error.
+displacement sets use the same breakpoints except LP/LN, a triangle (0.1, 0.25, 0.4) instead of
+the saturating trapezoid: with the trapezoid the centre of gravity at the 0.2 rad landmark is
+0.34 rad, a loop gain > 1 that makes 0.14-0.18 rad errors oscillate between the 0.2 rad
+landmarks; with the triangle the five rules (identity map, section 3.4.1) ask for a
+displacement about equal to the estimated error up to 0.25 rad and saturate there.
 """
 
 from __future__ import annotations
@@ -38,13 +41,22 @@ def trapmf(x: np.ndarray, a: float, b: float, c: float, d: float) -> np.ndarray:
 
 
 def default_sets(limit_rad: float = 0.6) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
-    """The five membership functions on [-limit, limit] (breakpoints: module docstring)."""
+    """The five error membership functions on [-limit, limit] (breakpoints: module docstring)."""
     return {
         "LN": lambda x: trapmf(x, -limit_rad, -limit_rad, -0.25, -0.1),
         "SN": lambda x: trimf(x, -0.25, -0.1, 0.0),
         "NZ": lambda x: trimf(x, -0.1, 0.0, 0.1),
         "SP": lambda x: trimf(x, 0.0, 0.1, 0.25),
         "LP": lambda x: trapmf(x, 0.1, 0.25, limit_rad, limit_rad),
+    }
+
+
+def default_output_sets() -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+    """Displacement sets: the error sets with triangular LP/LN (module docstring)."""
+    return {
+        **default_sets(),
+        "LN": lambda x: trimf(x, -0.4, -0.25, -0.1),
+        "LP": lambda x: trimf(x, 0.1, 0.25, 0.4),
     }
 
 
@@ -61,7 +73,7 @@ class MamdaniController:
         if self.limit_rad <= 0:
             raise ValueError(f"limit_rad must be > 0, got {self.limit_rad}")
         self.error_sets = self.error_sets or default_sets(self.limit_rad)
-        self.output_sets = self.output_sets or default_sets(self.limit_rad)
+        self.output_sets = self.output_sets or default_output_sets()
         self.universe = np.linspace(-self.limit_rad, self.limit_rad, self.resolution)
 
     def firing_strengths(self, error_rad: float) -> dict[str, float]:

@@ -101,6 +101,8 @@ def summary_row(label: str, s: Summary, reference: dict[str, float] | None = Non
         "Ts_s": round(s.ts_s, 2),
         "Ts_ci": round(s.ts_ci_s, 2),
         "settled_pct": round(s.settled_pct, 1),
+        "wrong_link_pct": round(s.wrong_link_pct, 1),
+        "wrong_dir_pct": round(s.wrong_dir_pct, 1),
     }
     for key, value in (reference or {}).items():
         row[f"thesis_{key}"] = value
@@ -121,6 +123,8 @@ def markdown(rows: Sequence[dict]) -> str:
         *[p[2] for p in pairs],
         "trial SR %",
         "settled %",
+        "wrong link %",
+        "wrong MI %",
         *[r.replace("thesis_", "thesis ") for r in refs],
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -130,6 +134,8 @@ def markdown(rows: Sequence[dict]) -> str:
             *[f"{r[m]} ± {r[c]}" for m, c, _ in pairs],
             str(r["trial_SR_pct"]),
             str(r["settled_pct"]),
+            str(r["wrong_link_pct"]),
+            str(r["wrong_dir_pct"]),
             *[str(r[k]) for k in refs],
         ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -4,7 +4,13 @@ Each link runs the inner velocity loop of eq. 2.20 plus an integrator (Fig. 2.6)
 ``dt_s`` from its zero-order-hold discretisation. A *scheme* turns decoder events into the
 velocity reference; decoders are the stochastic models of ``decoders``. The user:
 
-* selects a link by SSVEP (Table 2.2) and starts it by MI towards the target (Table 2.3);
+* selects a link by SSVEP (Table 2.2) and starts it by MI towards the target (Table 2.3). Both
+  decisions can be wrong (``DecoderModel.decide``): a wrong link is highlighted, noticed after a
+  reaction time and reselected (``select_link``); a wrong MI direction moves the link away from
+  the target, which the P300/ErrP detector then catches like any other error. Algorithm 1
+  counts every decoded P300, so in the proposed scheme that reversal uses up one of the n;
+  in the stop-and-correct schemes a link stopped before it ever crossed the target is started
+  again by a new MI decision (the user's correction);
 * releases a P300/ErrP whenever the link is commanded away from the target, i.e. at each zero
   crossing of the positional error (eq. 2.2); a missed event is re-released one decoder window
   later while the link keeps moving away;
@@ -38,6 +44,7 @@ INNER_DC_GAIN = float(inner_loop_tf().dcgain())
 _NUM, _DEN = inner_loop_tf().num[0][0], inner_loop_tf().den[0][0]
 INNER_LAG_S = float(_DEN[-2] / _DEN[-1] - _NUM[-2] / _NUM[-1])
 LINK_LED_HZ = {1: 7.0, 2: 10.0, 3: 12.0}  # Table 2.2
+MI_CLASSES = 2  # Table 2.3: RHMI clockwise, LHMI counter-clockwise
 
 
 @dataclass(frozen=True)
@@ -127,9 +134,23 @@ class EventDetector:
         return False
 
 
-def _attempts_delay_s(decoder: DecoderModel, rng: np.random.Generator) -> float:
-    """Time to a correct windowed decision: geometric number of windows of (window + CT)."""
-    return float(rng.geometric(max(decoder.tpr, 1e-6)) * (decoder.window_s + decoder.compute_s))
+def select_link(
+    ssvep: DecoderModel, cfg: TaskConfig, rng: np.random.Generator
+) -> tuple[float, int]:
+    """Time until SSVEP selects the attended link (Table 2.2) and the wrong selections before it.
+
+    A wrong link is highlighted (2.5.2) but never moved: the user notices it after a reaction
+    time and gazes at the intended LED again. Gives up once ``cfg.max_time_s`` has passed.
+    """
+    elapsed, wrong = 0.0, 0
+    while elapsed <= cfg.max_time_s:
+        delay_s, correct = ssvep.decide(rng, len(LINK_LED_HZ))
+        elapsed += delay_s
+        if correct or not np.isfinite(elapsed):
+            break
+        wrong += 1
+        elapsed += cfg.reaction_s(rng)
+    return elapsed, wrong
 
 
 @dataclass
@@ -142,6 +163,8 @@ class Episode:
     target_rad: float
     events_s: list[float]
     link: int = 1  # which link (1-3) SSVEP selected, Table 2.2
+    wrong_selections: int = 0  # wrong links SSVEP highlighted first
+    wrong_directions: int = 0  # MI decisions of the wrong direction (Table 2.3)
 
     def metrics(self) -> TraceMetrics:
         return trace_metrics(self.t_s, self.position_rad, 0.0, self.target_rad)
@@ -151,6 +174,7 @@ class Controller:
     """Base class for the schemes' event-driven speed laws; subclasses implement ``command``."""
 
     done: bool = False
+    wrong_directions: int = 0
 
     def command(self, t_s: float, error_rad: float) -> float:
         raise NotImplementedError
@@ -182,11 +206,21 @@ def simulate_link(
             end = i + 1
             break
     events = getattr(controller, "events_s", [])
-    return Episode(t[:end], pos[:end], vref[:end], target_rad, list(events))
+    return Episode(
+        t[:end],
+        pos[:end],
+        vref[:end],
+        target_rad,
+        list(events),
+        wrong_directions=controller.wrong_directions,
+    )
 
 
 class ProposedController(Controller):
-    """Algorithm 1 / eq. 2.3: speed v0 e^(-lambda t), reversed at each P300, zero after n."""
+    """Algorithm 1 / eq. 2.3: speed v0 e^(-lambda t), reversed at each P300, zero after n.
+
+    ``direction_ok`` False starts the link away from the target (a wrong MI decision).
+    """
 
     def __init__(
         self,
@@ -196,6 +230,7 @@ class ProposedController(Controller):
         interval_s: float,
         detector: EventDetector,
         dt_s: float,
+        direction_ok: bool = True,
     ) -> None:
         if n < 1:
             raise ValueError(f"n must be >= 1, got {n}")
@@ -208,7 +243,8 @@ class ProposedController(Controller):
             if decay_per_s > 0
             else d / interval_s
         )
-        self.sign = float(np.sign(target_rad))
+        self.sign = float(np.sign(target_rad)) * (1.0 if direction_ok else -1.0)
+        self.wrong_directions = int(not direction_ok)
         self.t0: float | None = None
         self.events_s: list[float] = []
 
@@ -237,6 +273,8 @@ class StopAndCorrectController(Controller):
         inner-loop lag) (MI+ErrP of [19]);
       * "fuzzy": SSVEP reads the nearest landmark, the Mamdani controller (3.4.1) gives the
         displacement, repeated until the target landmark is read (chapter 3).
+    A stop before the link ever crossed the target (wrong MI direction, false alarm) is
+    followed by a new MI decision instead. ``direction_ok`` False starts away from the target.
     """
 
     def __init__(
@@ -251,6 +289,7 @@ class StopAndCorrectController(Controller):
         fuzzy: MamdaniController | None = None,
         max_moves: int = 4,
         user_tolerance: float = 0.01,
+        direction_ok: bool = True,
     ) -> None:
         if correction not in ("mi", "offset", "fuzzy"):
             raise ValueError(f"correction must be mi, offset or fuzzy, got {correction!r}")
@@ -261,7 +300,10 @@ class StopAndCorrectController(Controller):
         self.max_moves, self.user_tolerance = max_moves, user_tolerance
         self.moves = 0
         self.events_s: list[float] = []
-        self.velocity = float(np.sign(target_rad)) * self.speed
+        self.velocity = float(np.sign(target_rad)) * self.speed * (1.0 if direction_ok else -1.0)
+        self.wrong_directions = int(not direction_ok)
+        self.mi_correct = True  # outcome of the pending MI decision
+        self.crossed = False  # has the link passed the target yet
         self.wait_until: float | None = None
         self.pending: Callable[[float, float], None] | None = None
         self.move_until: float | None = None
@@ -270,8 +312,15 @@ class StopAndCorrectController(Controller):
     def _schedule(self, at_s: float, action: Callable[[float, float], None]) -> None:
         self.wait_until, self.pending = at_s, action
 
+    def _issue_mi(self, t_s: float) -> None:
+        """The user imagines the movement towards the target; the decoder may invert it."""
+        delay_s, self.mi_correct = self.dec.mi.decide(self.rng, MI_CLASSES)  # Table 2.3
+        self.wrong_directions += int(not self.mi_correct)
+        self._schedule(t_s + self.cfg.reaction_s(self.rng) + delay_s, self._start_mi)
+
     def _start_mi(self, t_s: float, error_rad: float) -> None:
-        self.velocity = float(np.sign(error_rad)) * self.speed * 0.5**self.moves
+        direction = float(np.sign(error_rad)) * (1.0 if self.mi_correct else -1.0)
+        self.velocity = direction * self.speed * 0.5**self.moves
 
     def _start_move(self, t_s: float, displacement_rad: float, speed: float) -> None:
         if displacement_rad == 0:
@@ -293,7 +342,9 @@ class StopAndCorrectController(Controller):
         self._start_move(t_s, self.fuzzy.displacement_rad(estimate), self.speed / 2)
 
     def _after_stop(self, t_s: float, error_rad: float) -> None:
-        if self.correction == "offset":
+        if not self.crossed:  # stopped short of the target: the user issues MI again
+            self._issue_mi(t_s)
+        elif self.correction == "offset":
             dec = self.det.decoder  # expected overshoot: steady speed x (mean delay + coasting)
             delay_s = dec.latency_mean_s + dec.compute_s + INNER_LAG_S
             offset = self.speed * INNER_DC_GAIN * delay_s
@@ -309,12 +360,12 @@ class StopAndCorrectController(Controller):
             self.done = True
         else:
             self.moves += 1
-            delay = self.cfg.reaction_s(self.rng) + _attempts_delay_s(self.dec.mi, self.rng)
-            self._schedule(t_s + delay, self._start_mi)
+            self._issue_mi(t_s)
 
     def command(self, t_s: float, error_rad: float) -> float:
         if self.done:
             return 0.0
+        self.crossed = self.crossed or error_rad * self.target_rad <= 0
         if self.wait_until is not None:
             if t_s < self.wait_until:
                 return 0.0
@@ -378,8 +429,9 @@ def make_controller(
     decoders: Decoders,
     cfg: TaskConfig,
     rng: np.random.Generator,
+    direction_ok: bool = True,
 ) -> Controller:
-    """Controller of one named scheme (Tables 2.15 and 3.5)."""
+    """Controller of one named scheme (Tables 2.15 and 3.5), started in the decoded direction."""
     if scheme == "proposed":
         return ProposedController(
             target_rad,
@@ -388,6 +440,7 @@ def make_controller(
             params.interval_s,
             EventDetector(decoders.p300, rng),
             cfg.dt_s,
+            direction_ok,
         )
     stop_and_correct = {
         "mi_only": (mi_release_decoder(decoders.mi, cfg), "mi"),
@@ -400,7 +453,14 @@ def make_controller(
         raise ValueError(f"scheme must be one of {['proposed', *stop_and_correct]}, got {scheme!r}")
     decoder, correction = stop_and_correct[scheme]
     return StopAndCorrectController(
-        target_rad, params.interval_s, EventDetector(decoder, rng), correction, cfg, decoders, rng
+        target_rad,
+        params.interval_s,
+        EventDetector(decoder, rng),
+        correction,
+        cfg,
+        decoders,
+        rng,
+        direction_ok=direction_ok,
     )
 
 
@@ -415,19 +475,20 @@ def simulate_trial(
     rng: np.random.Generator,
     dynamics: LinkDynamics | None = None,
 ) -> list[Episode]:
-    """One 3-link task: SSVEP selects each link in a random order, MI starts it (2.5.3)."""
+    """One 3-link task: SSVEP selects each link in a random order, MI starts it (2.5.3).
+
+    Time to the first motion: SSVEP selection (with reselections), reaction time, MI decision.
+    """
     dynamics = dynamics or LinkDynamics(cfg.dt_s)
     episodes = []
     for link in rng.permutation(cfg.n_links) + 1:
         target = float(rng.uniform(cfg.min_target_rad, cfg.max_target_rad) * rng.choice([-1, 1]))
-        start_delay = (
-            _attempts_delay_s(decoders.ssvep, rng)  # link selection, Table 2.2
-            + cfg.reaction_s(rng)
-            + _attempts_delay_s(decoders.mi, rng)  # motion activation, Table 2.3
-        )
-        controller = make_controller(scheme, target, params, decoders, cfg, rng)
+        select_s, wrong_links = select_link(decoders.ssvep, cfg, rng)  # Table 2.2
+        mi_s, direction_ok = decoders.mi.decide(rng, MI_CLASSES)  # Table 2.3
+        start_delay = select_s + cfg.reaction_s(rng) + mi_s
+        controller = make_controller(scheme, target, params, decoders, cfg, rng, direction_ok)
         episode = simulate_link(controller, target, cfg, start_delay, dynamics)
-        episode.link = int(link)
+        episode.link, episode.wrong_selections = int(link), wrong_links
         episodes.append(episode)
     return episodes
 
@@ -447,6 +508,8 @@ class Summary:
     ts_s: float
     ts_ci_s: float
     settled_pct: float
+    wrong_link_pct: float  # link movements preceded by at least one wrong SSVEP selection
+    wrong_dir_pct: float  # link movements with at least one wrong MI direction
 
 
 def summarise(trials: list[list[Episode]]) -> Summary:
@@ -471,6 +534,8 @@ def summarise(trials: list[list[Episode]]) -> Summary:
         ts,
         ts_ci,
         100 * float(np.isfinite(ts_all).mean()),
+        100 * float(np.mean([ep.wrong_selections > 0 for trial in trials for ep in trial])),
+        100 * float(np.mean([ep.wrong_directions > 0 for trial in trials for ep in trial])),
     )
 
 

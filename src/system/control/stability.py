@@ -35,8 +35,13 @@ def is_stable(p: BrainControllerParams, gain_k: float) -> bool:
 
 def gain_limit(loop_per_unit_k: ct.TransferFunction) -> float:
     """Upper end of the stable range 0 < K < K_max of a loop given at K = 1 (gain margin)."""
-    gm, *_ = ct.stability_margins(loop_per_unit_k)
-    return float(gm)
+    return stability_boundary(loop_per_unit_k)[0]
+
+
+def stability_boundary(loop_per_unit_k: ct.TransferFunction) -> tuple[float, float]:
+    """(K_max, w): gain margin and the frequency (rad/s) at which the locus crosses j w."""
+    gm, _, _, w_phase_crossover, *_ = ct.stability_margins(loop_per_unit_k)
+    return float(gm), float(w_phase_crossover)
 
 
 def stable_gain_range(p: BrainControllerParams) -> float:
@@ -54,6 +59,20 @@ def root_contour(
             for lam in decays_per_s
         ]
     )
+
+
+def root_locus(p: BrainControllerParams, gains_k: Sequence[float]) -> np.ndarray:
+    """Closed-loop poles over the loop gain K = 2 v0 (rows): one locus of a root-contour family.
+
+    Branches are kept continuous from row to row (python-control's root_locus_map).
+    """
+    return ct.root_locus_map(outer_open_loop(p, 1.0), gains=np.asarray(gains_k, float)).loci
+
+
+def least_damping(poles: np.ndarray) -> float:
+    """Smallest damping ratio -Re(p)/|p| of the complex poles (1 if all are real)."""
+    complex_poles = poles[np.abs(poles.imag) > 1e-9]
+    return float(np.min(-complex_poles.real / np.abs(complex_poles), initial=1.0))
 
 
 def settling_time_s(sys: ct.TransferFunction, t_final_s: float = 200.0) -> float:
