@@ -2,7 +2,8 @@
 
 Per image: 3-5 objects of different classes, dropped onto the table and settled; the layout
 alternates between overlapping (even image index) and separate (odd), and the recorded
-``layout`` is what physics produced (``overlapping`` iff two objects touch). A scene is redrawn
+``layout`` is what physics produced (``overlapping`` iff two objects touch); ``texture`` records
+the table's look (:class:`~oognet.sim.texture.TableTexture` fields). A scene is redrawn
 (up to ``MAX_ATTEMPTS``) if its layout came out wrong, an object is nearly hidden
 (< ``MIN_VISIBLE_PX``) or has no good grasp. Everything is drawn from
 ``numpy.random.default_rng((seed, image_index, attempt))``, so a seed fixes the dataset.
@@ -24,6 +25,7 @@ from oognet.data.visualize import save_figure
 from oognet.sim.antipodal import ParallelGripper, antipodal_grasps
 from oognet.sim.camera import TopDownCamera
 from oognet.sim.scene import OBJECT_CLASSES, TableScene
+from oognet.sim.texture import random_table_texture
 
 THESIS_N_IMAGES = 784  # 4.6.1
 OBJECT_COUNT_PROBS = {3: 0.56, 4: 0.34, 5: 0.10}  # mean 3.54 -> ~2,774 objects in 784 images
@@ -52,7 +54,7 @@ def _render_scene(scene: TableScene, camera: TopDownCamera, rng: np.random.Gener
     counts = list(OBJECT_COUNT_PROBS)
     n = int(rng.choice(counts, p=list(OBJECT_COUNT_PROBS.values())))
     classes = rng.choice(len(OBJECT_CLASSES), size=n, replace=False).tolist()
-    table = (*rng.uniform(0.15, 0.85, 3).tolist(), 1.0)  # background colour varies
+    table = random_table_texture(rng)  # background colour and texture vary (4.6.1)
     scene.reset(table)
     placed = scene.drop(classes, want_overlap, rng)
     touching = any(scene.in_contact(a.body_id, b.body_id) for a, b in combinations(placed, 2))
@@ -75,7 +77,7 @@ def _render_scene(scene: TableScene, camera: TopDownCamera, rng: np.random.Gener
         if len(grasps) == 0:
             return None
         objects.append((p.class_index + 1, mask, grasps))
-    return {"frame": frame, "objects": objects,
+    return {"frame": frame, "objects": objects, "texture": table.record(),
             "layout": "overlapping" if touching else "separate"}
 
 
@@ -103,7 +105,7 @@ def generate_dataset(out: str | os.PathLike[str], n_images: int = THESIS_N_IMAGE
                 else:
                     raise RuntimeError(f"image {i}: no acceptable scene in {MAX_ATTEMPTS} tries")
                 image_id = writer.add_image(got["frame"].rgb, got["frame"].depth_m,
-                                            layout=got["layout"])
+                                            layout=got["layout"], texture=got["texture"])
                 for category_id, mask, grasps in got["objects"]:
                     writer.add_object(image_id, category_id, mask, grasps)
             if n_preview > 0:
@@ -133,5 +135,6 @@ def write_preview(root: Path, path: Path, n: int) -> None:
         panels.append({"rgb": s["rgb"], "boxes": t["boxes"], "masks": t["masks"],
                        "labels": [ds.categories[int(c)] for c in t["labels"]],
                        "grasps": t["grasps"], "grasp_object": t["grasp_object"],
-                       "title": f"image {s['image_id']} ({im.get('layout', '?')})"})
+                       "title": f"image {s['image_id']} ({im.get('layout', '?')}, "
+                                f"{im.get('texture', {}).get('kind', '?')} table)"})
     save_figure(panels, str(path))

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import math
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pybullet as pb
 import pybullet_data
+from PIL import Image
+
+from oognet.sim.texture import TableTexture
 
 
 @dataclass(frozen=True)
@@ -55,17 +60,27 @@ class TableScene:
         self.client = pb.connect(pb.DIRECT)
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
         self.table_id = -1
+        self._texture_dir = tempfile.TemporaryDirectory(prefix="oognet_table_")
+        self._textures_loaded = 0
 
     def close(self) -> None:
         pb.disconnect(self.client)
+        self._texture_dir.cleanup()
 
-    def reset(self, table_rgba: tuple[float, float, float, float]) -> None:
-        """Empty the world, leaving a table of the given colour (the image background)."""
+    def reset(self, table: TableTexture) -> None:
+        """Empty the world, leaving a table with the given texture (the image background)."""
         pb.resetSimulation(physicsClientId=self.client)
         pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
         self.table_id = pb.loadURDF("plane.urdf", physicsClientId=self.client)
-        pb.changeVisualShape(self.table_id, -1, rgbaColor=table_rgba, textureUniqueId=-1,
-                             physicsClientId=self.client)
+        # pybullet caches textures by file name, so every texture gets a new one
+        self._textures_loaded += 1
+        path = Path(self._texture_dir.name) / f"table_{self._textures_loaded}.bmp"
+        Image.fromarray(table.image()).save(path)  # BMP: ~10x faster to write and read than PNG
+        texture_id = pb.loadTexture(str(path), physicsClientId=self.client)
+        path.unlink()  # pybullet holds the pixels now
+        # white, because the renderer multiplies the texture by the colour
+        pb.changeVisualShape(self.table_id, -1, rgbaColor=(1, 1, 1, 1),
+                             textureUniqueId=texture_id, physicsClientId=self.client)
 
     def drop(self, class_indices: list[int], overlapping: bool,
              rng: np.random.Generator) -> list[PlacedObject]:
