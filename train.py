@@ -34,8 +34,14 @@ def main(cfg: DictConfig) -> float:
     output_dir = Path(HydraConfig.get().runtime.output_dir)
     atomic_write_text(output_dir / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     torch.set_num_threads(cfg.num_threads)
+    if cfg.task == "grasp":
+        from oognet.training import run_grasp_experiment
+
+        grasp = run_grasp_experiment(cfg, output_dir)
+        print(f"\n{grasp.table}outputs: {output_dir}")
+        return grasp.row["test_mapg"]
     if cfg.task != "eeg":
-        raise ValueError(f"task must be 'eeg' (the only runner so far), got {cfg.task!r}")
+        raise ValueError(f"task must be 'eeg' or 'grasp', got {cfg.task!r}")
     from eegnets.training import run_experiment
 
     result = run_experiment(cfg, output_dir)

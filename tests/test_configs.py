@@ -7,7 +7,7 @@ import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from eegnets.config import CONFIGS
+from eegnets.config import CONFIGS, compose_run_config
 from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.features.ica import ICAProjection
 from eegnets.models import EEGCNN
@@ -17,6 +17,9 @@ from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
 pytestmark = pytest.mark.unit
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
+# the grasp experiments (task: grasp) have their own tests in tests/oognet
+EEG_EXPERIMENTS = [e for e in EXPERIMENTS
+                   if compose_run_config([f"experiment={e}"], "/tmp").task == "eeg"]
 
 
 def test_all_expected_experiments_exist():
@@ -30,7 +33,13 @@ def test_default_is_mi_csp_cnn(compose_train):
     assert cfg.trainer.accelerator == "cpu" and "CSVLogger" in cfg.logger._target_
 
 
-@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_has_a_runner():
+    tasks = {e: compose_run_config([f"experiment={e}"], "/tmp").task for e in EXPERIMENTS}
+    assert set(tasks.values()) == {"eeg", "grasp"}
+    assert {"mi_csp_cnn", "p300_pca_cnn"} <= set(EEG_EXPERIMENTS)
+
+
+@pytest.mark.parametrize("experiment", EEG_EXPERIMENTS)
 def test_experiment_instantiates(experiment, compose_train, tmp_path):
     cfg = compose_train([f"experiment={experiment}"])
     job = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])

@@ -1,0 +1,13 @@
+# @package _global_
+# OOGNet as the thesis trains it (4.4, 4.6.2-4.6.3): two-stream ResNet-101 from ImageNet
+# weights (model.weights_path must exist, or model.pretrained=false), batch 16, 30 epochs
+# end to end after the RPN stage, on the rendered dataset (data.root). Use trainer=gpu.
+defaults:
+  - override /data: grasp
+  - override /model: oognet
+task: grasp
+experiment_name: oognet
+reference:   # thesis Table 4.4
+  source: "Table 4.4 OOGNet (RGB-D)"
+  mapg: 80.4
+  fps: 11.1

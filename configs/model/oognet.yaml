@@ -1,0 +1,17 @@
+# OOGNet (4.4, Fig. 4.5) and its training (4.6.2-4.6.3). num_classes and class names come from
+# the dataset. Built by oognet.training.build_model with oognet.model.oognet.
+name: OOGNet
+backbone: resnet101    # 4.4.1; resnet18 is the CPU profile (same split of a smaller ResNet)
+pretrained: true       # 4.6.2: ImageNet weights; false = explicit random start (path ignored)
+weights_path: ${paths.data_dir}/weights/resnet101-63fe2227.pth  # torchvision state dict
+angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ))
+profile: {}            # overrides of oognet.model.model.PROFILE_DEFAULTS: +model.profile.min_size=96
+optimizer:             # 4.6.3: SGD
+  lr: 1.0e-4
+  momentum: 0.9
+  weight_decay: 0.0    # not given in the thesis
+  lr_step_iters: 10000 # lr divided by 10 every 10,000 iterations
+  lr_gamma: 0.1
+epochs:
+  rpn: 10              # stage 1 (RPN only); its length is not given in the thesis (ours)
+  end_to_end: 30       # stage 2; 4.6.3: at most 30 epochs

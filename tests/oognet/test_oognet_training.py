@@ -1,0 +1,210 @@
+"""OOGNet training (thesis 4.6.3) and its Hydra side: the grasp experiments compose and
+instantiate, the missing-weights error, the two stages, and ``train.py experiment=oognet_cpu``
+end to end on a toy dataset written here (coloured boxes on a table, 96×128 px).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from eegnets.config import CONFIGS, compose_run_config
+from oognet.data.format import DatasetWriter
+from oognet.model import OOGNet, load_oognet
+from oognet.training import (
+    GraspTrainingData,
+    OOGNetModule,
+    build_datamodule,
+    build_model,
+    rpn_losses,
+    run_grasp_experiment,
+    split_batch,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+GRASP_EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("oognet*.yaml"))
+H, W = 96, 128
+COLOURS = {1: (220, 40, 40), 2: (40, 60, 220)}
+# A small, fast run of the CPU profile on the toy data (64 px input, narrow RPN sampling).
+TOY = ["+model.profile.min_size=64", "+model.profile.max_size=96",
+       "+model.profile.rois_per_image=32", "data.batch_size=4",
+       "data.val_fraction=0.25", "data.num_workers=0", "logger=csv"]
+
+
+@pytest.fixture(autouse=True)
+def one_thread() -> Iterator[None]:
+    """Single-threaded torch: on the shared 2-core machine more threads only oversubscribe."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def write_boxes_dataset(root: Path, n_images: int = 10, seed: int = 0) -> Path:
+    """Scenes of one or two axis-aligned boxes (class 1 red, class 2 blue) raised above a grey
+    table; each box has two grasps across its short side."""
+    rng = np.random.default_rng(seed)
+    with DatasetWriter(root, ["red_box", "blue_box"]) as w:
+        for _ in range(n_images):
+            rgb = np.full((H, W, 3), 120, np.uint8)
+            depth = np.full((H, W), 0.9, np.float32)
+            objects = []
+            for label in rng.permutation([1, 2])[:rng.integers(1, 3)]:
+                bw, bh = rng.integers(24, 40), rng.integers(14, 22)
+                x1 = int(rng.integers(2, W // 2 - bw)) + (W // 2 if label == 2 else 0)
+                y1 = int(rng.integers(2, H - bh - 2))
+                mask = np.zeros((H, W), bool)
+                mask[y1:y1 + bh, x1:x1 + bw] = True
+                rgb[mask] = COLOURS[int(label)]
+                depth[mask] = 0.8
+                cy = y1 + bh / 2
+                grasps = np.array([[x1 + bw / 3, cy, bh + 6.0, 6.0, math.pi / 2],
+                                   [x1 + 2 * bw / 3, cy, bh + 6.0, 6.0, math.pi / 2]])
+                objects.append((int(label), mask, grasps))
+            image_id = w.add_image(rgb, depth, layout="separate")
+            for label, mask, grasps in objects:
+                w.add_object(image_id, label, mask, grasps)
+    return root
+
+
+@pytest.fixture(scope="module")
+def toy_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_boxes_dataset(tmp_path_factory.mktemp("grasp") / "boxes")
+
+
+def _toy_cfg(output_dir: Path, toy_root: Path, *overrides: str):
+    """oognet_cpu on toy data, composed as a run in ``output_dir`` would see it."""
+    return compose_run_config(["experiment=oognet_cpu", f"data.root={toy_root}", *TOY,
+                               *overrides], output_dir)
+
+
+def test_grasp_experiments_exist():
+    assert {"oognet", "oognet_cpu"} <= set(GRASP_EXPERIMENTS)
+
+
+@pytest.mark.parametrize("experiment", GRASP_EXPERIMENTS)
+def test_grasp_experiment_composes_and_instantiates(experiment, toy_root, tmp_path):
+    # The full configuration without its weights file: the explicit random-start opt-out.
+    cfg = compose_run_config([f"experiment={experiment}", f"data.root={toy_root}",
+                              "model.pretrained=false"], tmp_path)
+    assert cfg.task == "grasp" and cfg.reference.mapg == 80.4
+    assert cfg.model.optimizer.momentum == 0.9 and cfg.model.optimizer.lr_step_iters == 10_000
+    data = build_datamodule(cfg.data, cfg.seed)
+    data.setup("fit")
+    assert isinstance(data, GraspTrainingData)
+    assert len(data.train_set) + len(data.val_set) + len(data.test_set) == 10
+    assert not set(data.val_set.image_ids) & set(data.test_set.image_ids)
+    model = build_model(cfg.model, data.class_names())
+    assert isinstance(model, OOGNet) and model.config["class_names"] == ["red_box", "blue_box"]
+    assert model.config["backbone"] == cfg.model.backbone
+    trainer = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert trainer.max_epochs == cfg.trainer.max_epochs
+
+
+def test_thesis_configuration_is_resnet101_batch16_30_epochs(compose_train):
+    cfg = compose_train(["experiment=oognet"])
+    assert cfg.model.backbone == "resnet101" and cfg.model.pretrained is True
+    assert cfg.model.optimizer.lr == 1e-4 and cfg.data.batch_size == 16
+    assert cfg.model.epochs.end_to_end == 30 and cfg.data.augment is not None
+
+
+def test_missing_weights_file_names_the_field_and_the_opt_out(toy_root, tmp_path):
+    cfg = compose_run_config(["experiment=oognet", f"data.root={toy_root}",
+                              f"model.weights_path={tmp_path}/none.pth"], tmp_path)
+    with pytest.raises(FileNotFoundError, match=r"model\.weights_path=.*none\.pth.*"
+                                                r"model\.pretrained=false"):
+        run_grasp_experiment(cfg, tmp_path / "run")
+
+
+def test_missing_dataset_names_data_root(tmp_path):
+    cfg = compose_run_config(["experiment=oognet_cpu", f"data.root={tmp_path}/nothing"], tmp_path)
+    with pytest.raises(FileNotFoundError, match=r"data\.root=.*nothing"):
+        run_grasp_experiment(cfg, tmp_path / "run")
+
+
+def test_rpn_stage_freezes_and_skips_the_roi_heads(toy_root, tmp_path):
+    cfg = _toy_cfg(tmp_path, toy_root)
+    data = build_datamodule(cfg.data, cfg.seed)
+    data.setup("fit")
+    model = build_model(cfg.model, data.class_names())
+    batch = [data.train_set[i] for i in range(2)]
+    OOGNetModule(model, "rpn")
+    assert not any(p.requires_grad for p in model.roi_heads.parameters())
+    rgb, depth, targets = split_batch(batch)
+    assert set(rpn_losses(model, rgb, depth, targets)) == {"loss_objectness", "loss_rpn_box_reg"}
+    OOGNetModule(model, "end_to_end")
+    assert all(p.requires_grad for p in model.roi_heads.parameters())
+    with pytest.raises(ValueError, match="stage"):
+        OOGNetModule(model, "rois")
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.slow
+def test_train_py_fast_dev_run_writes_every_output(toy_root, tmp_path):
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), "experiment=oognet_cpu", f"data.root={toy_root}",
+         *TOY, "trainer.fast_dev_run=true", "num_threads=1", f"hydra.run.dir={out}"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for name in ("config_resolved.yaml", "metrics.csv", "results.md", "oognet.pt"):
+        assert (out / name).is_file(), name
+    assert "| mAPg (%) |" in proc.stdout and "Table 4.4" in proc.stdout
+    assert "experiment_name: oognet_cpu" in (out / "config_resolved.yaml").read_text()
+    (row,) = _rows(out / "metrics.csv")
+    assert row["seed"] == "0" and row["experiment"] == "oognet_cpu"
+    assert 0.0 <= float(row["test_mapg"]) <= 100.0
+    model = load_oognet(out / "oognet.pt")
+    assert model.config["class_names"] == ["red_box", "blue_box"]
+
+
+def _epoch_means(path: Path, key: str) -> list[float]:
+    """Per-epoch mean of a per-step column of a CSVLogger metrics file."""
+    sums: dict[int, list[float]] = {}
+    for r in _rows(path):
+        if r.get(key):
+            sums.setdefault(int(r["epoch"]), []).append(float(r[key]))
+    return [sum(v) / len(v) for _, v in sorted(sums.items())]
+
+
+@pytest.mark.slow
+def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path):
+    root = write_boxes_dataset(tmp_path / "boxes", n_images=20, seed=1)
+    out = tmp_path / "run"
+    cfg = _toy_cfg(out, root, "model.epochs.rpn=1", "model.epochs.end_to_end=3")
+    result = run_grasp_experiment(cfg, out)
+    rpn = _epoch_means(out / "logs" / "rpn" / "version_0" / "metrics.csv", "rpn/loss")
+    e2e = _epoch_means(out / "logs" / "end_to_end" / "version_0" / "metrics.csv",
+                       "end_to_end/loss")
+    assert len(rpn) == 1 and len(e2e) == 3
+    assert e2e[-1] < 0.8 * e2e[0], e2e   # the joint loss (RPN + eq. 4.8) falls
+    assert (out / "checkpoints" / "best.ckpt").is_file()
+    assert result.row["checkpoint"].endswith("best.ckpt")
+    assert math.isfinite(result.row["best_val_mapg"])
+    assert (result.row["n_train"], result.row["n_val"], result.row["n_test"]) == (12, 4, 4)
+    ckpt = torch.load(out / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=False)
+    assert ckpt["hyper_parameters"]["run_config"]["experiment_name"] == "oognet_cpu"
+    assert ckpt["hyper_parameters"]["lr"] == cfg.model.optimizer.lr
+    model = load_oognet(out / "oognet.pt")   # the exported best model, with its stats
+    torch.testing.assert_close(model.roi_heads.grasp_std,
+                               result_model_stats(ckpt, "roi_heads.grasp_std"))
+
+
+def result_model_stats(ckpt: dict, name: str) -> torch.Tensor:
+    """A buffer of the wrapped OOGNet from a Lightning checkpoint's state dict."""
+    return ckpt["state_dict"][f"model.{name}"]
