@@ -5,7 +5,12 @@ Usage: python scripts/control_table_2_15.py [--trials 150] [--seed 0] [--decay 1
 
 from __future__ import annotations
 
-from system.control.reporting import base_parser, decoders_from_args, run_scheme_table
+from system.control.reporting import (
+    baseline_params,
+    decoders_from_args,
+    run_scheme_table,
+    scheme_parser,
+)
 from system.control.simulation import SchemeParams
 
 KEYS = ("SSE_pct", "Mp_pct", "Ts_s", "SR_pct")
@@ -17,18 +22,8 @@ THESIS = {  # Table 2.15 of the thesis
 
 
 def main() -> None:
-    ap = base_parser(__doc__, "outputs/control/table_2_15", default_trials=150)
-    ap.add_argument("--decay", type=float, default=1.5, help="lambda (1/s) of the proposed scheme")
-    ap.add_argument(
-        "--baseline-reach-s",
-        type=float,
-        default=6.0,
-        help="nominal time for the constant-speed MI schemes to reach the target",
-    )
-    args = ap.parse_args()
-    if args.baseline_reach_s <= 0:
-        raise SystemExit(f"--baseline-reach-s must be > 0, got {args.baseline_reach_s}")
-    baseline = SchemeParams(interval_s=args.baseline_reach_s)
+    args = scheme_parser(__doc__, "outputs/control/table_2_15").parse_args()
+    baseline = baseline_params(args)
     cases = [
         ("Only MI", "mi_only", baseline),
         ("MI+ErrP", "mi_errp", baseline),

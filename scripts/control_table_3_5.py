@@ -10,7 +10,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from system.control.fuzzy import MamdaniController, landmark_offsets_rad, sugeno_displacement_rad
-from system.control.reporting import base_parser, decoders_from_args, run_scheme_table
+from system.control.reporting import (
+    baseline_params,
+    decoders_from_args,
+    run_scheme_table,
+    scheme_parser,
+)
 from system.control.simulation import SchemeParams
 
 KEYS = ("SR_pct", "SSE_pct", "Mp_pct", "Ts_s")
@@ -49,18 +54,8 @@ def plot_fuzzy(path) -> None:
 
 
 def main() -> None:
-    ap = base_parser(__doc__, "outputs/control/table_3_5", default_trials=150)
-    ap.add_argument("--decay", type=float, default=1.5, help="lambda (1/s) of chapter 2's scheme")
-    ap.add_argument(
-        "--baseline-reach-s",
-        type=float,
-        default=6.0,
-        help="nominal time for the constant-speed schemes to reach the target",
-    )
-    args = ap.parse_args()
-    if args.baseline_reach_s <= 0:
-        raise SystemExit(f"--baseline-reach-s must be > 0, got {args.baseline_reach_s}")
-    baseline = SchemeParams(interval_s=args.baseline_reach_s)
+    args = scheme_parser(__doc__, "outputs/control/table_3_5").parse_args()
+    baseline = baseline_params(args)
     cases = [
         ("MI", "mi_only", baseline),
         ("MI+SSVEP", "mi_ssvep", baseline),

@@ -46,6 +46,23 @@ def base_parser(description: str, default_out: str, default_trials: int) -> argp
     return ap
 
 
+def scheme_parser(description: str, default_out: str) -> argparse.ArgumentParser:
+    """``base_parser`` plus the options of the scheme tables (2.15, 3.5): --decay (lambda of
+    the proposed scheme, 1/s) and --baseline-reach-s (constant-speed schemes' reach time)."""
+    ap = base_parser(description, default_out, default_trials=150)
+    ap.add_argument("--decay", type=float, default=1.5, help="lambda (1/s) of the proposed scheme")
+    ap.add_argument("--baseline-reach-s", type=float, default=6.0,
+                    help="nominal time for the constant-speed MI schemes to reach the target")
+    return ap
+
+
+def baseline_params(args: argparse.Namespace) -> SchemeParams:
+    """Scheme parameters of the constant-speed baselines from --baseline-reach-s."""
+    if args.baseline_reach_s <= 0:
+        raise SystemExit(f"--baseline-reach-s must be > 0, got {args.baseline_reach_s}")
+    return SchemeParams(interval_s=args.baseline_reach_s)
+
+
 def decoders_from_args(args: argparse.Namespace) -> Decoders:
     """Default decoders (Tables 2.5, 2.6, 3.1) with any measured metrics files applied."""
     if args.trials < 1:
