@@ -3,6 +3,7 @@ own layout (channel labels, annotation codes, file names) and turn them into epo
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -156,3 +157,60 @@ def test_train_py_on_physionet_layout(physionet_root, tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "physionet_mi" in (out / "results.md").read_text()
+
+
+class _FakeMoabbDataset:
+    """The part of the MOABB dataset API the source uses: subject_list, event_id, and
+    get_data -> {subject: {session: {run: Raw with a stim channel}}}."""
+
+    subject_list = [1, 2]
+    event_id = {"left_hand": 1, "right_hand": 2}
+
+    def get_data(self, subjects):
+        out = {}
+        for s in subjects:
+            raw = _synthetic_raw(("left", "right"), 250.0, s)
+            codes = {"left": 1, "right": 2}
+            stim = np.zeros((1, raw.n_times))
+            for a in raw.annotations:
+                if a["description"] in codes:
+                    stim[0, int(a["onset"] * 250.0)] = codes[a["description"]]
+            info = mne.create_info(["STI"], 250.0, "stim")
+            raw = raw.set_annotations(None).add_channels(
+                [mne.io.RawArray(stim, info, verbose="error")], force_update_info=True)
+            out[s] = {"0train": {"0": raw}, "1test": {"0": raw.copy()}}
+        return out
+
+
+def test_moabb_source_turns_stim_events_into_annotations(mi_paradigm):
+    from eegnets.recordings import MoabbRecordings
+
+    source = MoabbRecordings(_FakeMoabbDataset())
+    raws = source.load(1)
+    assert len(raws) == 2 and "STI" not in raws[0].ch_names
+    assert set(raws[0].annotations.description) == {"left_hand", "right_hand"}
+    paradigm = dataclasses.replace(mi_paradigm, classes=("left", "right"), resample=True,
+                                   event_map={"left_hand": "left", "right_hand": "right"})
+    epochs = load_subject_epochs(source, 1, paradigm)
+    assert set(epochs.session.tolist()) == {1, 2}
+    assert sorted(set(np.array(epochs.class_names)[epochs.y])) == ["left", "right"]
+    with pytest.raises(ValueError, match="subject 9"):
+        source.load(9)
+
+
+def test_moabb_source_reports_a_failed_fetch():
+    from eegnets.recordings import MoabbRecordings
+
+    class Offline(_FakeMoabbDataset):
+        def get_data(self, subjects):
+            raise OSError("network unreachable")
+
+    with pytest.raises(RuntimeError, match="could not load subject 1 of Offline"):
+        MoabbRecordings(Offline()).load(1)
+
+
+def test_moabb_description_composes(compose_train):
+    cfg = compose_train(["data=moabb_mi"])
+    paradigm = Paradigm.from_config(cfg.data.paradigm)
+    assert paradigm.event_map["left_hand"] == "left" and "tongue" in paradigm.ignore
+    assert cfg.data.source.dataset == "BNCI2014_001"

@@ -143,3 +143,64 @@ class RecordingFiles:
             _relabel_from_file(raw, labels_path, str(self.labels["placeholder"]),
                                {int(k): v for k, v in self.labels["names"].items()}, str(path))
         return raw
+
+
+class MoabbRecordings:
+    """A MOABB dataset (``moabb.datasets``) as a recording source: each session x run of a
+    subject is one ``Raw``, its stim-channel events turned into annotations named by the
+    dataset's ``event_id``, so the thesis' paradigms and splits apply unchanged.
+
+    ``dataset``: a MOABB dataset class name (``"BNCI2014_001"``) or instance. MOABB reads
+    from its data folder and fetches files it does not find there; on a machine without
+    network access only data already on disk can be used, and a failed fetch is reported
+    with the subject and dataset. ``channel_aliases``/``strip_channel_chars`` as for files.
+    Requires ``pip install moabb`` (not a dependency of this project).
+    """
+
+    def __init__(self, dataset: str | object, subject_ids: Sequence[int] | None = None,
+                 channel_aliases: Mapping[str, str] | None = None,
+                 strip_channel_chars: str = "") -> None:
+        if isinstance(dataset, str):
+            try:
+                import moabb.datasets
+            except ImportError as err:
+                raise ImportError("data source MoabbRecordings needs MOABB: pip install "
+                                  "moabb") from err
+            if not hasattr(moabb.datasets, dataset):
+                raise ValueError(f"moabb.datasets has no dataset {dataset!r}")
+            dataset = getattr(moabb.datasets, dataset)()
+        self.dataset = dataset
+        self._subjects = [int(s) for s in (subject_ids or dataset.subject_list)]
+        self.channel_aliases = dict(channel_aliases or {})
+        self.strip_channel_chars = strip_channel_chars
+
+    @property
+    def subjects(self) -> list[int]:
+        return list(self._subjects)
+
+    def load(self, subject: int) -> list[mne.io.BaseRaw]:
+        name = type(self.dataset).__name__
+        if subject not in self._subjects:
+            raise ValueError(f"subject {subject} is not among {name}'s {self._subjects[:5]}...")
+        try:
+            sessions = self.dataset.get_data(subjects=[subject])[subject]
+        except Exception as err:  # MOABB raises whatever its fetcher raises
+            raise RuntimeError(f"MOABB could not load subject {subject} of {name} (are its "
+                               f"files in MOABB's data folder?): {err}") from err
+        codes = {int(v): k for k, v in self.dataset.event_id.items()}
+        raws = []
+        for session in sessions.values():
+            for raw in session.values():
+                raw = raw.copy().load_data(verbose="error")
+                stim = mne.pick_types(raw.info, stim=True)
+                if len(stim):
+                    events = mne.find_events(raw, stim_channel=raw.ch_names[stim[0]],
+                                             shortest_event=1, verbose="error")
+                    raw.set_annotations(mne.annotations_from_events(
+                        events, raw.info["sfreq"], event_desc=codes,
+                        first_samp=raw.first_samp, verbose="error"))
+                    raw.drop_channels([raw.ch_names[i] for i in stim])
+                raw.rename_channels(standard_channel_names(
+                    raw.ch_names, self.channel_aliases, self.strip_channel_chars))
+                raws.append(raw)
+        return raws
