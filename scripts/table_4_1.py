@@ -12,12 +12,14 @@ experiments of ``train.py`` (``eegnets.training``), both on the same subjects, s
 protocol and runs. "Features + CNN" rows feed feature maps (STFT log-power maps, stationary
 wavelet details, or the mRMR-selected samples as one row) to the same Fig. 4.2 CNN through
 ``eegnets.classifiers.cnn.CNNClassifier``. A row left out with --rows is printed as "not
-run". Writes ``table_4_1.csv``, ``table_4_1.md``, ``table_4_3.md`` and the
-per-run ``rows.csv`` into --out.
+run". With pyRiemann installed (`pip install pyriemann`), a Riemannian reference row
+(tangent space of covariances, xDAWN covariances for P300) joins the same runs. Writes
+``table_4_1.csv``, ``table_4_1.md``, ``table_4_3.md`` and the per-run ``rows.csv`` into --out.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable
 
 from sklearn.base import BaseEstimator
@@ -92,6 +94,25 @@ ROWS = (
 )
 
 
+def _riemann(signal: str) -> Callable[[SubjectEpochs], BaseEstimator]:
+    """Reference decoder (not in the thesis) from pyRiemann, an optional dependency:
+    covariances (xDAWN-filtered for P300) -> tangent space -> logistic regression."""
+    def make(e: SubjectEpochs) -> BaseEstimator:
+        from pyriemann.estimation import Covariances, XdawnCovariances
+        from pyriemann.tangentspace import TangentSpace
+        from sklearn.linear_model import LogisticRegression
+
+        cov = Covariances("oas") if signal == "MI" else XdawnCovariances(nfilter=2,
+                                                                          estimator="oas")
+        return make_pipeline(cov, TangentSpace(), LogisticRegression(
+            max_iter=1000, class_weight="balanced" if signal == "P300" else None))
+    return make
+
+
+REFERENCES = tuple(Row(s, "Riemann (pyRiemann, reference)", {}, make=_riemann(s))
+                   for s in ("MI", "P300") if importlib.util.find_spec("pyriemann"))
+
+
 def main() -> None:
     ap = table_parser(__doc__.splitlines()[0], list(DATA), "outputs/table_4_1")
     ap.add_argument("--rows", nargs="*", default=[], help="only these classifier names")
@@ -99,11 +120,12 @@ def main() -> None:
 
     results: list[dict] = []
     for signal in args.signals:
-        rows = [r for r in ROWS if r.signal == signal and (not args.rows or r.name in args.rows)]
+        rows = [r for r in ROWS + REFERENCES
+                if r.signal == signal and (not args.rows or r.name in args.rows)]
         results += run_rows(rows, signal_overrides(args, signal, DATA), args.subjects,
                             args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
-    table, md = comparison_table(ROWS, results)
+    table, md = comparison_table(ROWS + REFERENCES, results, (*METRICS, "ct_s"))
     write_csv(args.out / "table_4_1.csv", table)
     atomic_write_text(args.out / "table_4_1.md", md)
     md43 = friedman_table(results, args.signals, THESIS_4_3)

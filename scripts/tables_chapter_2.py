@@ -140,7 +140,7 @@ def main() -> None:
                                           {"source": "Table 2.5 Avg", **ref}))
     out.append("# Tables 2.11-2.13 (classifiers compared on the same features; CA %)\n")
     thesis_ranks = {(s, n): total for s in RANK_ROWS for n, (_, total) in RANK_ROWS[s].items()}
-    table, md = comparison_table(rank_rows, results, ("ca", "kappa"))
+    table, md = comparison_table(rank_rows, results, ("ca", "kappa", "ct_s"))
     out.append(md)
     out.append("Thesis rank sums: " + "; ".join(f"{s} {n} {t}" for (s, n), t in
                                                  thesis_ranks.items() if s in args.signals))

@@ -110,7 +110,8 @@ def main() -> None:
                             signal_overrides(args, signal, DATA),
                             args.subjects, args.runs, args.seed, args.out / signal)
     write_csv(args.out / "rows.csv", results)
-    table, md = comparison_table([r for r in ROWS if r.signal in args.signals], results)
+    table, md = comparison_table([r for r in ROWS if r.signal in args.signals], results,
+                                 (*METRICS, "ct_s"))
     write_csv(args.out / "table_3_1.csv", table)
     out = ["# Table 3.1 (detectors compared; mean over subjects, ± std across subjects)\n", md]
     for signal in args.signals:

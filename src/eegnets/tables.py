@@ -100,7 +100,8 @@ def subject_means(results: Sequence[dict], signal: str, names: Sequence[str],
 def comparison_table(rows: Sequence[Row], results: Sequence[dict],
                      metrics: Sequence[str] = METRICS) -> tuple[list[dict], str]:
     """One line per row: the mean over subjects of per-subject means (CA with ± std across
-    subjects) next to the thesis' values. Returns CSV rows and Markdown."""
+    subjects; times in seconds with 4 decimals) next to the thesis' values. Returns CSV rows
+    and Markdown."""
     head = " | ".join(metrics)
     lines = [f"| signal | classifier | {head} | thesis {head} |",
              "|" + "---|" * (2 + 2 * len(metrics))]
@@ -112,8 +113,8 @@ def comparison_table(rows: Sequence[Row], results: Sequence[dict],
                 ["not run"] + [""] * (len(metrics) - 1)) + f" | {ref} |")
             continue
         means = {m: subject_means(results, row.signal, [row.name], m)[:, 0] for m in metrics}
-        cells = [f"{means[m].mean():.2f}" + (f" (±{means[m].std():.2f})" if m == "ca" else "")
-                 for m in metrics]
+        cells = [f"{means[m].mean():.{4 if m.endswith('_s') else 2}f}"
+                 + (f" (±{means[m].std():.2f})" if m == "ca" else "") for m in metrics]
         lines.append(f"| {row.signal} | {row.name} | " + " | ".join(cells) + f" | {ref} |")
         table.append({"signal": row.signal, "classifier": row.name,
                       **{m: float(means[m].mean()) for m in metrics},
