@@ -30,10 +30,10 @@ from eegnets.classifiers import make_classifier
 from eegnets.classifiers.cnn import CNNClassifier
 from eegnets.epochs import SubjectEpochs
 from eegnets.features import MRMRSelector, STFTFeatures
+from eegnets.features.csp_variants import csp_log_variance
 from eegnets.features.maps import FlattenMaps, WaveletMaps
 from eegnets.features.samples import DecimatedSamples
 from eegnets.io import atomic_write_text
-from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import write_csv
 from eegnets.tables import (
     METRICS,
@@ -57,7 +57,7 @@ def _row(signal: str, name: str, thesis: tuple[float, float, float, float], **kw
 
 def _csp(name: str, **params) -> Callable[[SubjectEpochs], BaseEstimator]:
     """One-vs-rest CSP log-variance features (eqs. 4.1, 2.30) + a registry classifier."""
-    return lambda e: make_pipeline(OneVsRestCSP(n_filters=2), LogVariance(),
+    return lambda e: make_pipeline(csp_log_variance(n_filters=2),
                                    make_classifier(name, **params))
 
 

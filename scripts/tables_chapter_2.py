@@ -27,9 +27,9 @@ from sklearn.pipeline import make_pipeline
 from eegnets.classifiers import CascadeClassifier, make_classifier, two_stage_mi_svm
 from eegnets.epochs import SubjectEpochs
 from eegnets.features import AARFeatures, FilterBankCSP, MagnitudePhaseCSP, PSOSelector
+from eegnets.features.csp_variants import csp_log_variance
 from eegnets.features.ssvep import SpectralPowerFeatures
 from eegnets.io import atomic_write_text
-from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import subject_table_markdown, summarize_subjects, write_csv
 from eegnets.tables import (
     Row,
@@ -54,7 +54,7 @@ def ssvep_features(e: SubjectEpochs) -> list[BaseEstimator]:
 
 
 def mi_features(e: SubjectEpochs) -> list[BaseEstimator]:
-    return [OneVsRestCSP(n_filters=2), LogVariance()]
+    return [csp_log_variance(n_filters=2)]
 
 
 def p300_features(e: SubjectEpochs) -> list[BaseEstimator]:

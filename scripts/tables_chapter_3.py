@@ -24,10 +24,10 @@ from sklearn.pipeline import make_pipeline
 from eegnets.classifiers import make_classifier
 from eegnets.epochs import SubjectEpochs
 from eegnets.features import AARFeatures, DWTFeatures, HjorthFeatures, SpectralPowerFeatures
+from eegnets.features.csp_variants import csp_log_variance
 from eegnets.features.samples import DecimatedSamples
 from eegnets.features.ssvep import CCAClassifier, SinglePeakDetector
 from eegnets.io import atomic_write_text
-from eegnets.projections import LogVariance, OneVsRestCSP
 from eegnets.reporting import subject_table_markdown, summarize_subjects, write_csv
 from eegnets.tables import METRICS, Row, comparison_table, run_rows, signal_overrides, table_parser
 
@@ -44,7 +44,7 @@ def _pipe(features: Callable[[SubjectEpochs], list[BaseEstimator]], clf: str,
 
 
 def csp(e: SubjectEpochs) -> list[BaseEstimator]:
-    return [OneVsRestCSP(n_filters=2), LogVariance()]
+    return [csp_log_variance(n_filters=2)]
 
 
 def dwt(e: SubjectEpochs) -> list[BaseEstimator]:

@@ -63,3 +63,19 @@ def test_bad_labels_are_reported():
         confusion_matrix(np.array([0, 1]), np.array([0]), 3)
     with pytest.raises(ValueError, match="empty"):
         scores_from_confusion(np.zeros((2, 2)))
+
+
+def test_single_trial_seconds_times_one_trial_per_call():
+    import time
+
+    from eegnets.metrics import single_trial_seconds
+
+    calls: list[int] = []
+
+    def predict(batch):
+        calls.append(len(batch))
+        time.sleep(0.002)
+
+    ct = single_trial_seconds(predict, list(range(50)), n_trials=5)
+    assert calls == [1] * 6            # one warm-up, then five single trials
+    assert 0.002 <= ct < 0.5

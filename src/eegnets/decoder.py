@@ -9,7 +9,6 @@ Motor imagery rejects a trial ("no MI", 4.3.1.3) when no class probability excee
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 
 import lightning as L
@@ -17,7 +16,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from eegnets.metrics import REJECTED, confusion_matrix, scores_from_confusion
+from eegnets.metrics import REJECTED, confusion_matrix, scores_from_confusion, single_trial_seconds
 from eegnets.models import EEGCNN
 
 
@@ -116,13 +115,7 @@ class EEGDecoder(L.LightningModule):
 
 
 def inference_time_s(decoder: EEGDecoder, X: np.ndarray, n_trials: int = 20) -> float:
-    """Median wall-clock seconds to decode one trial (projection + CNN + softmax), one
-    trial at a time as the online system does; the "CT"/"Time(s)" row of Table 4.2."""
-    x = torch.as_tensor(X[:n_trials], dtype=torch.float32)
-    decoder.predict_proba(x[:1])  # warm-up
-    times = []
-    for i in range(len(x)):
-        t0 = time.perf_counter()
-        decoder.predict_proba(x[i:i + 1])
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    """Median seconds to decode one trial (projection + CNN + softmax), one trial at a
+    time as the online system does; the "CT"/"Time(s)" row of Table 4.2."""
+    return single_trial_seconds(decoder.predict_proba,
+                                torch.as_tensor(X[:n_trials], dtype=torch.float32), n_trials)

@@ -7,22 +7,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-import numpy as np
 from sklearn.base import BaseEstimator, clone
 
 from eegnets.epochs import SubjectEpochs
-from eegnets.metrics import confusion_matrix, scores_from_confusion
+from eegnets.metrics import confusion_matrix, scores_from_confusion, single_trial_seconds
 from eegnets.splits import train_test_indices
-
-
-def _single_trial_s(estimator: BaseEstimator, X: np.ndarray, n_trials: int = 20) -> float:
-    """Median seconds for ``predict`` on one trial at a time (the CT of Table 4.2)."""
-    times = []
-    for i in range(min(n_trials, len(X))):
-        t0 = time.perf_counter()
-        estimator.predict(X[i:i + 1])
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def evaluate_estimator(make: Callable[[SubjectEpochs], BaseEstimator], epochs: SubjectEpochs,
@@ -43,5 +32,5 @@ def evaluate_estimator(make: Callable[[SubjectEpochs], BaseEstimator], epochs: S
                               len(epochs.class_names))
         rows.append({"subject": epochs.subject, "run": run, "seed": seed,
                      **scores_from_confusion(cm).as_dict(), "train_s": train_s,
-                     "ct_s": _single_trial_s(est, epochs.X[test])})
+                     "ct_s": single_trial_seconds(est.predict, epochs.X[test])})
     return rows

@@ -14,7 +14,10 @@ is eq. 4.16 exactly; rejections count as a category of their own, as in scikit-l
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -80,6 +83,19 @@ def scores_from_confusion(cm: np.ndarray) -> ClassifierScores:
     kappa = (p_a - p_e) / (1.0 - p_e) if p_e < 1.0 else 0.0   # eq. 4.15
     return ClassifierScores(ca=float(100.0 * p_a), tpr=float(tpr), fpr=float(fpr),
                             kappa=float(kappa))
+
+
+def single_trial_seconds(predict: Callable[[Any], Any], X: Sequence, n_trials: int = 20
+                         ) -> float:
+    """CT of Table 4.2: median wall-clock seconds of ``predict`` on one trial at a time
+    (``X[i:i + 1]``, as the online system decodes), after one warm-up call."""
+    predict(X[:1])
+    times = []
+    for i in range(min(n_trials, len(X))):
+        t0 = time.perf_counter()
+        predict(X[i:i + 1])
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
 
 
 def classifier_scores(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
-from sklearn.pipeline import Pipeline
+from sklearn.pipeline import Pipeline, make_pipeline
 
-from eegnets.projections import LogVariance, OneVsRestCSP
+from eegnets.features.csp_variants import csp_log_variance
 
 
 def csp_lda(n_filters: int = 2) -> Pipeline:
     """One-vs-rest CSP log-variance features + LDA: the textbook MI decoder."""
-    return Pipeline([("csp", OneVsRestCSP(n_filters=n_filters)), ("logvar", LogVariance()),
-                     ("lda", LinearDiscriminantAnalysis())])
+    return make_pipeline(csp_log_variance(n_filters=n_filters), LinearDiscriminantAnalysis())
