@@ -236,6 +236,8 @@ def oognet_overrides(args: argparse.Namespace, profile: Profile, root: Path,
         out += ["model.pretrained=false"]
     if str(args.device).startswith("cuda"):
         out.append("trainer=gpu")
+    if args.no_progress:
+        out.append("trainer.enable_progress_bar=false")
     return [*out, *args.override]
 
 
@@ -395,6 +397,7 @@ def figure_panels(samples: Sequence[Sample], names: dict[int, str],
         panels.append({"rgb": rgb, "boxes": t["boxes"].numpy(),
                        "labels": [names[int(c)] for c in t["labels"]],
                        "grasps": t["grasps"].numpy(), "grasp_object": t["grasp_object"].numpy(),
+                       "view_boxes": t["boxes"].numpy(),
                        "title": f"image {s['image_id']}: ground truth"})
         for key, p in preds.items():
             keep = np.flatnonzero(p[k].scores >= FIGURE_SCORE)
@@ -407,6 +410,7 @@ def figure_panels(samples: Sequence[Sample], names: dict[int, str],
             panels.append({"rgb": rgb, "boxes": p[k].boxes[keep],
                            "labels": [names.get(int(c), str(c)) for c in p[k].labels[keep]],
                            "grasps": p[k].grasps[keep], "grasp_object": np.arange(keep.size),
+                           "view_boxes": t["boxes"].numpy(),  # the same view in every column
                            "title": f"{titles[key]} ({shown})"})
     return panels
 

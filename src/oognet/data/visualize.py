@@ -17,10 +17,13 @@ from oognet.metrics.rectangle import grasp_corners
 
 def draw_scene(ax: Axes, rgb: np.ndarray, boxes: np.ndarray, labels: Sequence[str],
                grasps: np.ndarray, grasp_object: np.ndarray,
-               masks: np.ndarray | None = None, zoom_margin_px: float | None = 40.0) -> None:
+               masks: np.ndarray | None = None, zoom_margin_px: float | None = 40.0,
+               view_boxes: np.ndarray | None = None) -> None:
     """Draw one image with its objects; colours tie each grasp to its object's box.
 
-    ``zoom_margin_px``: show only the boxes' extent plus this margin (``None``: whole image).
+    ``zoom_margin_px``: show only the extent of ``view_boxes`` (default ``boxes``; pass the
+    ground truth to frame a scene alike in every panel) plus this margin (``None``: whole
+    image).
     """
     ax.imshow(rgb)
     colours = matplotlib.colormaps["tab10"](np.arange(max(len(boxes), 1)) % 10)
@@ -39,9 +42,10 @@ def draw_scene(ax: Axes, rgb: np.ndarray, boxes: np.ndarray, labels: Sequence[st
             col = colours[int(k)]
             for a, b, lw in ((0, 1, 0.8), (1, 2, 2.2), (2, 3, 0.8), (3, 0, 2.2)):
                 ax.plot(*np.stack([c[a], c[b]]).T, color=col, lw=lw)
-    if zoom_margin_px is not None and len(boxes):
-        lo = np.maximum(np.min(boxes[:, :2], axis=0) - zoom_margin_px, 0)
-        hi = np.minimum(np.max(boxes[:, 2:], axis=0) + zoom_margin_px, rgb.shape[1::-1])
+    view = boxes if view_boxes is None else view_boxes
+    if zoom_margin_px is not None and len(view):
+        lo = np.maximum(np.min(view[:, :2], axis=0) - zoom_margin_px, 0)
+        hi = np.minimum(np.max(view[:, 2:], axis=0) + zoom_margin_px, rgb.shape[1::-1])
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(hi[1], lo[1])
     ax.set_axis_off()
