@@ -567,8 +567,9 @@ def train_models(run: Run, rows: Sequence[TableRow], fcgn: type | None
                                          lambda kw=kw: fcgn(**kw), dense(r), device)
         else:
             trained[key], oognet_row = load_or_train_oognet(
-                run.ckpt_dir, {**run.base_spec, "overrides": [  # where it trained is no matter
-                    o for o in run.overrides if not o.startswith("trainer=")]}, run.cfg,
+                run.ckpt_dir, {**run.base_spec, "overrides": [  # how it trained is no matter
+                    o for o in run.overrides if not o.startswith(("trainer=", "trainer."))]},
+                run.cfg,
                 run.out / "oognet", device)
     return trained, oognet_row
 

@@ -61,7 +61,8 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     for name in ("detector.pt", "grconvnet.pt", "oognet.pt", "oognet.json"):
         assert (ckpt / name).is_file(), name
 
-    again = table.main([*args, "--out", str(tmp_path / "run2"), "--rows", "grconvnet_rgbd",
+    shown = [a for a in args if a != "--no-progress"]  # progress bars change nothing trained
+    again = table.main([*shown, "--out", str(tmp_path / "run2"), "--rows", "grconvnet_rgbd",
                         "oognet"])
     assert all(r["loaded"] for r in again)
     first = {r["key"]: r["mapg"] for r in rows}
