@@ -90,6 +90,8 @@ ROWS = (
                                                                           scale=False))),
     _row("SSVEP", "PSD(Welch)+Threshold", (92.89, 0.92, 0.04, 0.86),
          lambda e: SinglePeakDetector(sfreq_hz=e.sfreq)),
+    Row("SSVEP", "PSD(Welch) SNR+Threshold (ours)", {},  # peaks over their neighbours
+        make=lambda e: SinglePeakDetector(sfreq_hz=e.sfreq, peak="snr")),
     _row("SSVEP", "PSD(Welch)+LSVM", (93.80, 0.93, 0.03, 0.85), _pipe(welch, "lsvm")),
     _row("SSVEP", "FFT", (88.81, 0.87, 0.05, 0.78),
          lambda e: SinglePeakDetector(sfreq_hz=e.sfreq, min_peak_ratio=1.0,

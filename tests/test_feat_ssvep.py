@@ -90,6 +90,25 @@ def test_single_peak_detector_detects_and_rejects():
     assert np.mean(det.predict(noise) == -1) > 0.6       # no single dominant peak
 
 
+def test_snr_peak_finds_the_stimulus_that_raw_power_misses_under_1_over_f():
+    """Brown (1/f^2) noise puts more raw power at 7 Hz than a 12 Hz SSVEP adds at 12 Hz;
+    the neighbour-normalised peak still picks 12 Hz, and rejects pure noise."""
+    rng = np.random.default_rng(4)
+    n, n_times = 30, 800                                # 4 s epochs
+    brown = np.cumsum(rng.standard_normal((n, 2, n_times)), axis=-1)
+    brown -= brown.mean(axis=-1, keepdims=True)
+    t = np.arange(n_times) / FS
+    X = brown + 0.7 * np.sin(2 * np.pi * 12.0 * t + rng.uniform(0, 2 * np.pi, (n, 2, 1)))
+    y = np.tile([0, 1, 2], n // 3)                     # labels only fix the class order
+    raw = SinglePeakDetector(FS, min_peak_ratio=1.0).fit(X, y)
+    snr = SinglePeakDetector(FS, min_peak_ratio=1.0, peak="snr").fit(X, y)
+    assert np.mean(raw.predict(X) == 0) > 0.9          # the raw peak says 7 Hz
+    assert np.mean(snr.predict(X) == 2) > 0.9          # the SNR says 12 Hz
+    assert np.mean(SinglePeakDetector(FS, peak="snr").fit(X, y).predict(brown) == -1) > 0.5
+    with pytest.raises(ValueError, match="peak must be 'absolute' or 'snr'"):
+        SinglePeakDetector(FS, peak="ratio").fit(X, y).predict(X)
+
+
 def test_spectral_features_argument_errors():
     X = ssvep_epochs([7.0])
     with pytest.raises(ValueError, match="method must be one of 'ar', 'welch', got 'fft'"):

@@ -180,11 +180,17 @@ class SinglePeakDetector(_StimulusScoreClassifier):
     (thesis: 1 Hz), summed over harmonics h = 1..H. The stimulus of highest score is
     reported only if its score is at least ``min_peak_ratio`` times the runner-up's (a
     single dominant peak); otherwise the trial gets ``no_peak_label`` (no SSVEP).
+
+    ``peak="absolute"`` is the thesis' raw PSD peak. EEG power falls roughly as 1/f and the
+    alpha rhythm sits near 10 Hz, so raw peaks favour the lowest stimulus whatever was
+    gazed at; ``peak="snr"`` (ours) divides each peak by the mean PSD of the ``flank_hz``
+    wide bands just outside its search window, the usual SSVEP signal-to-noise ratio.
     """
 
     def __init__(self, sfreq_hz: float, stimulus_hz: Sequence[float] = SSVEP_STIMULI_HZ,
                  n_harmonics: int = 3, search_hz: float = 1.0, min_peak_ratio: float = 1.5,
-                 welch_window_s: float = 1.0, no_peak_label: int = -1) -> None:
+                 welch_window_s: float = 1.0, no_peak_label: int = -1,
+                 peak: str = "absolute", flank_hz: float = 1.0) -> None:
         self.sfreq_hz = sfreq_hz
         self.stimulus_hz = stimulus_hz
         self.n_harmonics = n_harmonics
@@ -192,18 +198,33 @@ class SinglePeakDetector(_StimulusScoreClassifier):
         self.min_peak_ratio = min_peak_ratio
         self.welch_window_s = welch_window_s
         self.no_peak_label = no_peak_label
+        self.peak = peak
+        self.flank_hz = flank_hz
 
     def _scores(self, X: np.ndarray) -> np.ndarray:
         X = check_epochs(X, "SinglePeakDetector")
+        if self.peak not in ("absolute", "snr"):
+            raise ValueError(f"SinglePeakDetector: peak must be 'absolute' or 'snr', got "
+                             f"{self.peak!r}")
         nperseg = min(X.shape[-1], int(round(self.welch_window_s * self.sfreq_hz)))
         f, pxx = welch(X, fs=self.sfreq_hz, nperseg=nperseg, axis=-1)
         pxx = pxx.mean(axis=1)                                    # (n, F)
         scores = np.zeros((len(X), len(self.stimulus_hz)))
         for j, stim in enumerate(self.stimulus_hz):
             for h in range(1, self.n_harmonics + 1):
-                near = np.abs(f - h * stim) <= self.search_hz
-                if near.any():
-                    scores[:, j] += pxx[:, near].max(axis=1)
+                offset = np.abs(f - h * stim)
+                near = offset <= self.search_hz
+                if not near.any():
+                    continue
+                peak = pxx[:, near].max(axis=1)
+                if self.peak == "snr":
+                    flank = (offset > self.search_hz) & (offset <= self.search_hz + self.flank_hz)
+                    if not flank.any():
+                        raise ValueError(f"SinglePeakDetector: no PSD bin within flank_hz="
+                                         f"{self.flank_hz} of the {h * stim:g} Hz window; "
+                                         "widen flank_hz or welch_window_s")
+                    peak = peak / np.maximum(pxx[:, flank].mean(axis=1), np.finfo(float).tiny)
+                scores[:, j] += peak
         return scores
 
     def predict(self, X: np.ndarray) -> np.ndarray:
