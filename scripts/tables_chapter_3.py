@@ -11,7 +11,10 @@ SSVEP; 3.3.1-3.3.3).
 MI here is left vs right hand (the direction command of chapter 3). "Temporal feature" rows
 use the decimated 1-10 Hz samples; the "FFT" row is the single-peak detector on one
 periodogram of the whole epoch without the dominance threshold. A rejected SSVEP trial (no
-single dominant peak) counts as an error.
+single dominant peak) counts as an error. Two SSVEP rows are ours, not the thesis': the
+peak over its neighbouring bins (SNR) and the PSD over the training trials' mean PSD
+(``SinglePeakDetector(peak=...)``); the raw peak of 3.3.3 is swamped by the 1/f background
+and the alpha rhythm near the 10 Hz stimulus.
 """
 
 from __future__ import annotations
@@ -92,6 +95,9 @@ ROWS = (
          lambda e: SinglePeakDetector(sfreq_hz=e.sfreq)),
     Row("SSVEP", "PSD(Welch) SNR+Threshold (ours)", {},  # peaks over their neighbours
         make=lambda e: SinglePeakDetector(sfreq_hz=e.sfreq, peak="snr")),
+    Row("SSVEP", "PSD(Welch)/training mean, argmax (ours)", {},  # no dominance test
+        make=lambda e: SinglePeakDetector(sfreq_hz=e.sfreq, peak="baseline",
+                                          min_peak_ratio=1.0)),
     _row("SSVEP", "PSD(Welch)+LSVM", (93.80, 0.93, 0.03, 0.85), _pipe(welch, "lsvm")),
     _row("SSVEP", "FFT", (88.81, 0.87, 0.05, 0.78),
          lambda e: SinglePeakDetector(sfreq_hz=e.sfreq, min_peak_ratio=1.0,

@@ -105,8 +105,26 @@ def test_snr_peak_finds_the_stimulus_that_raw_power_misses_under_1_over_f():
     assert np.mean(raw.predict(X) == 0) > 0.9          # the raw peak says 7 Hz
     assert np.mean(snr.predict(X) == 2) > 0.9          # the SNR says 12 Hz
     assert np.mean(SinglePeakDetector(FS, peak="snr").fit(X, y).predict(brown) == -1) > 0.5
-    with pytest.raises(ValueError, match="peak must be 'absolute' or 'snr'"):
-        SinglePeakDetector(FS, peak="ratio").fit(X, y).predict(X)
+    with pytest.raises(ValueError, match="peak must be one of"):
+        SinglePeakDetector(FS, peak="ratio").fit(X, y)
+
+
+def test_baseline_peak_sees_a_stimulus_under_a_stronger_rhythm():
+    """A 10 Hz rhythm 3x the SSVEP amplitude in every trial wins the raw peak for all; divided
+    by the training trials' mean spectrum each stimulus stands out in its own bins."""
+    freqs = [7.0, 10.0, 12.0] * 10
+    y = np.array([STIMULI.index(f) for f in freqs])
+    X = ssvep_epochs(freqs, n_times=600, snr=0.5, seed=5)
+    t = np.arange(600) / FS
+    rng = np.random.default_rng(6)
+    X += 1.5 * np.sin(2 * np.pi * 10.0 * t + rng.uniform(0, 2 * np.pi, (len(freqs), 2, 1)))
+    raw = SinglePeakDetector(FS, min_peak_ratio=1.0).fit(X, y)
+    base = SinglePeakDetector(FS, min_peak_ratio=1.0, peak="baseline").fit(X, y)
+    assert np.mean(raw.predict(X) == 1) > 0.9          # the 10 Hz rhythm wins every trial
+    assert np.mean(base.predict(X) == y) > 0.8
+    held_out = ssvep_epochs(freqs, n_times=600, snr=0.5, seed=7)
+    held_out += 1.5 * np.sin(2 * np.pi * 10.0 * t + rng.uniform(0, 2 * np.pi, (30, 2, 1)))
+    assert np.mean(base.predict(held_out) == y) > 0.8  # the baseline is learnt, not peeked
 
 
 def test_spectral_features_argument_errors():

@@ -21,7 +21,7 @@ def test_chapter_3_tables(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     with (tmp_path / "table_3_1.csv").open() as f:
         t31 = {(r["signal"], r["classifier"]): r for r in csv.DictReader(f)}
-    assert len(t31) == 7 + 5 and ("SSVEP", "CCA") in t31
+    assert len(t31) == 7 + 6 and ("SSVEP", "CCA") in t31
     assert t31[("SSVEP", "PSD(Welch) SNR+Threshold (ours)")]["thesis_ca"] == ""  # no thesis row
     assert float(t31[("SSVEP", "PSD(Welch)+LSVM")]["ca"]) > 60.0     # chance 33 %
     assert float(t31[("MI", "CSP+KSVM-RBF")]["thesis_ca"]) == 91.31

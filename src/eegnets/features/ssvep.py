@@ -173,6 +173,9 @@ class CCAClassifier(_StimulusScoreClassifier):
         return CCAFeatures(self.sfreq_hz, self.stimulus_hz, self.n_harmonics).transform(X)
 
 
+PEAK_SCALES = ("absolute", "snr", "baseline")  # SinglePeakDetector(peak=...)
+
+
 class SinglePeakDetector(_StimulusScoreClassifier):
     """Thresholded single-peak Welch detector (3.3.3).
 
@@ -184,7 +187,10 @@ class SinglePeakDetector(_StimulusScoreClassifier):
     ``peak="absolute"`` is the thesis' raw PSD peak. EEG power falls roughly as 1/f and the
     alpha rhythm sits near 10 Hz, so raw peaks favour the lowest stimulus whatever was
     gazed at; ``peak="snr"`` (ours) divides each peak by the mean PSD of the ``flank_hz``
-    wide bands just outside its search window, the usual SSVEP signal-to-noise ratio.
+    wide bands just outside its search window, the usual SSVEP signal-to-noise ratio;
+    ``peak="baseline"`` (ours) divides the PSD by the mean PSD of the training trials, all
+    classes together, so that a stimulus counts by how much it raises its own bins above
+    what they usually hold (a 10 Hz stimulus under a strong alpha rhythm, for instance).
     """
 
     def __init__(self, sfreq_hz: float, stimulus_hz: Sequence[float] = SSVEP_STIMULI_HZ,
@@ -201,14 +207,26 @@ class SinglePeakDetector(_StimulusScoreClassifier):
         self.peak = peak
         self.flank_hz = flank_hz
 
-    def _scores(self, X: np.ndarray) -> np.ndarray:
-        X = check_epochs(X, "SinglePeakDetector")
-        if self.peak not in ("absolute", "snr"):
-            raise ValueError(f"SinglePeakDetector: peak must be 'absolute' or 'snr', got "
+    def fit(self, X: np.ndarray, y: np.ndarray) -> SinglePeakDetector:
+        super().fit(X, y)
+        if self.peak not in PEAK_SCALES:
+            raise ValueError(f"SinglePeakDetector: peak must be one of {PEAK_SCALES}, got "
                              f"{self.peak!r}")
+        if self.peak == "baseline":
+            self.baseline_psd_ = self._psd(X)[1].mean(axis=0)
+        return self
+
+    def _psd(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Frequencies (F,) and channel-averaged Welch PSD (n, F)."""
+        X = check_epochs(X, "SinglePeakDetector")
         nperseg = min(X.shape[-1], int(round(self.welch_window_s * self.sfreq_hz)))
         f, pxx = welch(X, fs=self.sfreq_hz, nperseg=nperseg, axis=-1)
-        pxx = pxx.mean(axis=1)                                    # (n, F)
+        return f, pxx.mean(axis=1)
+
+    def _scores(self, X: np.ndarray) -> np.ndarray:
+        f, pxx = self._psd(X)
+        if self.peak == "baseline":
+            pxx = pxx / np.maximum(self.baseline_psd_, np.finfo(float).tiny)
         scores = np.zeros((len(X), len(self.stimulus_hz)))
         for j, stim in enumerate(self.stimulus_hz):
             for h in range(1, self.n_harmonics + 1):
