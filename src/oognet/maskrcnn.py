@@ -61,6 +61,7 @@ from oognet.training import (
     atomic_write_text,
     build_datamodule,
     cfg_job,
+    optimizer_and_schedule,
     write_csv,
 )
 
@@ -349,10 +350,9 @@ class MaskRCNNModule(L.LightningModule):
 
     def configure_optimizers(self) -> dict[str, Any]:
         hp = self.hparams
-        params = [p for p in self.model.parameters() if p.requires_grad]
-        optimizer = torch.optim.SGD(params, lr=hp.lr, momentum=hp.momentum,
-                                    weight_decay=hp.weight_decay)
-        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, hp.lr_step_iters, hp.lr_gamma)
+        optimizer, scheduler = optimizer_and_schedule(  # SGD, no warm-up: a plain step decay
+            [p for p in self.model.parameters() if p.requires_grad], "sgd", hp.lr,
+            hp.momentum, hp.weight_decay, 0, hp.lr_step_iters, hp.lr_gamma)
         return {"optimizer": optimizer,
                 "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 

@@ -20,7 +20,7 @@ Modalities (4.7.3): ``"rgb"``; ``"rgd"``, the RGB image with blue replaced by de
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol, runtime_checkable
 
 import torch
@@ -147,22 +147,38 @@ def train_grasp_model(model: GraspModel, dataset: Dataset[Sample], modality: str
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=True, collate_fn=collate,
                         num_workers=num_workers, generator=torch.Generator().manual_seed(seed))
     device = model_device(model)
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+
+    def batch_loss(batch: list[Sample]) -> Tensor:
+        images, scales = build_batch(batch, modality, input_size, device)
+        grasps = [scale_grasps(s["target"]["grasps"], sc).to(device)
+                  for s, sc in zip(batch, scales, strict=True)]
+        return sum(model.loss(images, grasps).values())
+
+    return fit_epochs(model, loader, batch_loss, torch.optim.Adam(model.parameters(), lr=lr),
+                      epochs, type(model).__name__, progress)
+
+
+def fit_epochs(model: nn.Module, loader: Iterable[list[Sample]],
+               batch_loss: Callable[[list[Sample]], Tensor], optimizer: torch.optim.Optimizer,
+               epochs: int, name: str, progress: bool = True,
+               schedule: torch.optim.lr_scheduler.LRScheduler | None = None) -> list[float]:
+    """The training loop of every Table 4.4 baseline: ``epochs`` passes over ``loader``, one
+    optimiser (and ``schedule``) step per batch; stops on a non-finite loss naming ``name``.
+    Returns the per-epoch mean loss per sample and leaves ``model`` in eval mode."""
     model.train()
     history: list[float] = []
-    bar = tqdm(range(epochs), desc=type(model).__name__, disable=not progress)
+    bar = tqdm(range(epochs), desc=name, disable=not progress)
     for _ in bar:
         total, n = 0.0, 0
         for batch in loader:
-            images, scales = build_batch(batch, modality, input_size, device)
-            grasps = [scale_grasps(s["target"]["grasps"], sc).to(device)
-                      for s, sc in zip(batch, scales, strict=True)]
-            loss = sum(model.loss(images, grasps).values())
+            loss = batch_loss(batch)
             if not math.isfinite(float(loss.detach())):
-                raise FloatingPointError(f"{type(model).__name__}: non-finite loss {loss}")
+                raise FloatingPointError(f"{name}: non-finite loss {loss}")
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
+            if schedule is not None:
+                schedule.step()
             total, n = total + float(loss.detach()) * len(batch), n + len(batch)
         history.append(total / n)
         bar.set_postfix(loss=f"{history[-1]:.4f}")
@@ -171,5 +187,5 @@ def train_grasp_model(model: GraspModel, dataset: Dataset[Sample], modality: str
 
 
 __all__ = ["GraspModel", "MODALITIES", "RESNET_WEIGHT_FILES", "build_batch", "build_input",
-           "check_modality", "letterbox_scale", "model_device", "predict_grasps",
+           "check_modality", "fit_epochs", "letterbox_scale", "model_device", "predict_grasps",
            "scale_grasps", "train_grasp_model"]

@@ -18,7 +18,6 @@ the explicit random start. Nothing is downloaded and nothing falls back silently
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -31,9 +30,8 @@ from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.backbone_utils import BackboneWithFPN
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
-from tqdm import tqdm
 
-from oognet.baselines.common import model_device
+from oognet.baselines.common import fit_epochs, model_device
 from oognet.data.datamodule import collate
 from oognet.data.dataset import Sample
 from oognet.model.backbone import load_resnet
@@ -141,24 +139,8 @@ def train_detector(model: FasterRCNN, dataset: Dataset[Sample], epochs: int, lr:
     opt, schedule = optimizer_and_schedule(
         [p for p in model.parameters() if p.requires_grad], optimizer, lr, momentum,
         weight_decay, warmup_steps, lr_step_steps, lr_gamma)
-    model.train()
-    history: list[float] = []
-    bar = tqdm(range(epochs), desc="Faster R-CNN", disable=not progress)
-    for _ in bar:
-        total, n = 0.0, 0
-        for batch in loader:
-            loss = sum(detector_losses(model, batch).values())
-            if not math.isfinite(float(loss.detach())):
-                raise FloatingPointError(f"Faster R-CNN: non-finite loss {loss}")
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            schedule.step()
-            total, n = total + float(loss.detach()) * len(batch), n + len(batch)
-        history.append(total / n)
-        bar.set_postfix(loss=f"{history[-1]:.4f}")
-    model.eval()
-    return history
+    return fit_epochs(model, loader, lambda batch: sum(detector_losses(model, batch).values()),
+                      opt, epochs, "Faster R-CNN", progress, schedule)
 
 
 def detect(model: FasterRCNN, samples: Sequence[Sample]) -> list[dict[str, Tensor]]:
