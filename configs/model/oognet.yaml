@@ -4,6 +4,7 @@ name: OOGNet
 backbone: resnet101    # 4.4.1; resnet18 is the CPU profile (same split of a smaller ResNet)
 pretrained: true       # 4.6.2: ImageNet weights; false = explicit random start (path ignored)
 weights_path: ${paths.data_dir}/weights/resnet101-63fe2227.pth  # torchvision state dict
+anchor_sizes: profile  # 4.4.1: 3 scales x 3 ratios. profile (scaled Faster R-CNN) | fit | [a,b,c] px
 angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ))
 profile: {}            # overrides of oognet.model.model.PROFILE_DEFAULTS: +model.profile.min_size=96
 optimizer:             # 4.6.3: SGD

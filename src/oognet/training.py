@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import math
 import os
 import tempfile
@@ -47,10 +48,13 @@ from oognet.data.datamodule import GraspDataModule, split_image_ids
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.metrics.mapg import GraspEvaluation, GroundTruth, Predictions, evaluate
 from oognet.model import OOGNet, export_oognet, fit_target_stats, oognet, save_oognet
+from oognet.model.model import PROFILE_DEFAULTS
+from oognet.model.rpn import fit_anchor_sizes
 
 STAGES = ("rpn", "end_to_end")  # 4.6.3, in training order
 OPTIMIZERS = ("sgd", "adamw")
 Batch = Sequence[Sample]
+log = logging.getLogger(__name__)
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) -> Path:
@@ -269,8 +273,37 @@ def build_datamodule(cfg_data: DictConfig, seed: int) -> GraspTrainingData:
                              num_workers=cfg_data.num_workers)
 
 
-def build_model(cfg_model: DictConfig, class_names: list[str]) -> OOGNet:
-    """OOGNet from a ``configs/model/oognet*.yaml`` group (4.4, 4.6.2).
+def resolve_anchor_sizes(cfg_model: DictConfig, train_set: GraspDataset | None,
+                         ) -> tuple[float, float, float]:
+    """The RPN's 3 anchor scales (px of the network input; 4.4.1 gives their number, not their
+    sizes) from ``model.anchor_sizes``: ``profile`` (the profile's scaled Faster R-CNN sizes,
+    :data:`oognet.model.model.PROFILE_DEFAULTS`), ``fit`` (quantiles of ``train_set``'s object
+    sizes, :func:`oognet.model.rpn.fit_anchor_sizes`) or a list of 3 sizes."""
+    value = cfg_model.get("anchor_sizes", "profile")
+    if "anchor_sizes" in cfg_model.profile:
+        raise ValueError("set the anchors with model.anchor_sizes, not model.profile.anchor_sizes")
+    opts = {**PROFILE_DEFAULTS[cfg_model.backbone], **cfg_model.profile}
+    if value == "profile":
+        sizes = list(opts["anchor_sizes"])
+    elif value == "fit":
+        if train_set is None:
+            raise ValueError("model.anchor_sizes=fit needs the training set to fit the anchors to")
+        boxes = [torch.as_tensor(t["boxes"]) for t in training_targets(train_set)]
+        shapes = [(int(train_set.image_info(i)["height"]), int(train_set.image_info(i)["width"]))
+                  for i in range(len(train_set))]
+        return fit_anchor_sizes(boxes, shapes, int(opts["min_size"]), int(opts["max_size"]))
+    else:
+        sizes = list(value) if OmegaConf.is_list(value) else []
+    if len(sizes) != 3 or not all(float(v) > 0 for v in sizes):
+        raise ValueError(f"model.anchor_sizes must be 'profile', 'fit' or 3 positive sizes in "
+                         f"px, got {value!r}")
+    return float(sizes[0]), float(sizes[1]), float(sizes[2])
+
+
+def build_model(cfg_model: DictConfig, class_names: list[str],
+                train_set: GraspDataset | None = None) -> OOGNet:
+    """OOGNet from a ``configs/model/oognet*.yaml`` group (4.4, 4.6.2); ``train_set`` is what
+    ``model.anchor_sizes=fit`` fits the anchors to (:func:`resolve_anchor_sizes`).
 
     ``pretrained: true`` needs ``weights_path`` to be an existing file (torchvision's ImageNet
     state dict); ``pretrained: false`` is the explicit random start and ignores the path.
@@ -287,7 +320,8 @@ def build_model(cfg_model: DictConfig, class_names: list[str]) -> OOGNet:
                 f"weights explicitly.")
     return oognet(len(class_names), backbone=cfg_model.backbone, weights_path=weights_path,
                   pretrained=bool(cfg_model.pretrained), angle_encoding=cfg_model.angle_encoding,
-                  class_names=class_names, **OmegaConf.to_container(cfg_model.profile))
+                  class_names=class_names, anchor_sizes=resolve_anchor_sizes(cfg_model, train_set),
+                  **OmegaConf.to_container(cfg_model.profile))
 
 
 def training_targets(dataset: GraspDataset) -> list[dict[str, Tensor]]:
@@ -376,8 +410,10 @@ def run_grasp_experiment(cfg: DictConfig, output_dir: Path) -> GraspResult:
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     data = build_datamodule(cfg.data, cfg.seed)
     data.setup("fit")
-    model = build_model(cfg.model, data.class_names())
     assert data.train_set is not None and data.val_set is not None and data.test_set is not None
+    model = build_model(cfg.model, data.class_names(), data.train_set)
+    log.info("OOGNet anchor sizes (px of the %s px input): %s", model.config["min_size"],
+             model.config["anchor_sizes"])
     # 4.4.3: regression targets normalised with statistics of the training set.
     model.set_target_stats(fit_target_stats(training_targets(data.train_set),
                                             model.roi_heads.grasp_coder, seed=cfg.seed))
@@ -416,5 +452,5 @@ def run_grasp_experiment(cfg: DictConfig, output_dir: Path) -> GraspResult:
 
 
 __all__ = ["AtomicCheckpointIO", "GraspResult", "GraspTrainingData", "OOGNetModule", "STAGES",
-           "build_datamodule", "build_model", "optimizer_and_schedule", "rpn_losses",
-           "run_grasp_experiment"]
+           "build_datamodule", "build_model", "optimizer_and_schedule", "resolve_anchor_sizes",
+           "rpn_losses", "run_grasp_experiment"]

@@ -16,6 +16,7 @@ from torchvision.models import resnet18
 
 from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
 from oognet.model.backbone import TwoStreamBackbone
+from oognet.model.rpn import fit_anchor_sizes, input_scale
 
 SIZE = 64
 SMALL = {"min_size": SIZE, "max_size": SIZE, "rois_per_image": 32, "rpn_post_nms_top_n": (100, 50)}
@@ -227,3 +228,27 @@ def test_tiny_model_overfits_two_scenes(batch):
         history.append(total.item())
     assert all(math.isfinite(v) for v in history)
     assert sum(history[-5:]) / 5 < 0.5 * history[0]
+
+
+def test_input_scale_follows_the_rcnn_transform():
+    # 480×640 with min 128 / max 192: the shorter side decides (128 / 480).
+    assert input_scale(480, 640, 128, 192) == pytest.approx(128 / 480)
+    # a wide image: the longer side would pass max_size, so it decides (192 / 900).
+    assert input_scale(300, 900, 128, 192) == pytest.approx(192 / 900)
+    transform = oognet(1, "resnet18", pretrained=False, min_size=128, max_size=192).transform
+    batch, _ = transform([torch.zeros(6, 300, 900)])
+    assert batch.image_sizes[0] == (round(300 * 192 / 900), 192)
+
+
+def test_fit_anchor_sizes_are_quantiles_of_box_scale_in_input_pixels():
+    # Squares of side 10, 20, ..., 110 px in 200×200 images resized to 100 px: scales 5..55.
+    boxes = [torch.tensor([[0.0, 0.0, s, s]]) for s in range(10, 111, 10)]
+    sizes = fit_anchor_sizes(boxes, [(200, 200)] * len(boxes), 100, 100, (0.0, 0.5, 1.0))
+    assert sizes == (5.0, 30.0, 55.0)
+    # a 4×16 box has scale 8 (sqrt of its area); degenerate boxes are ignored
+    thin = [torch.tensor([[0.0, 0.0, 4.0, 16.0], [3.0, 3.0, 3.0, 9.0]])]
+    assert fit_anchor_sizes(thin, [(64, 64)], 64, 64) == (8.0, 8.0, 8.0)
+    with pytest.raises(ValueError, match="positive area"):
+        fit_anchor_sizes([torch.zeros(0, 4)], [(64, 64)], 64, 64)
+    with pytest.raises(ValueError, match="box sets"):
+        fit_anchor_sizes(boxes, [(64, 64)], 64, 64)

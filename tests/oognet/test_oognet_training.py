@@ -24,6 +24,7 @@ from oognet.training import (
     OOGNetModule,
     build_datamodule,
     build_model,
+    resolve_anchor_sizes,
     rpn_losses,
     run_grasp_experiment,
     split_batch,
@@ -65,7 +66,7 @@ def test_grasp_experiment_composes_and_instantiates(experiment, toy_root, tmp_pa
     assert isinstance(data, GraspTrainingData)
     assert len(data.train_set) + len(data.val_set) + len(data.test_set) == 10
     assert not set(data.val_set.image_ids) & set(data.test_set.image_ids)
-    model = build_model(cfg.model, data.class_names())
+    model = build_model(cfg.model, data.class_names(), data.train_set)
     assert isinstance(model, OOGNet) and model.config["class_names"] == ["red_box", "blue_box"]
     assert model.config["backbone"] == cfg.model.backbone
     trainer = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
@@ -97,7 +98,7 @@ def test_rpn_stage_freezes_and_skips_the_roi_heads(toy_root, tmp_path):
     cfg = _toy_cfg(tmp_path, toy_root)
     data = build_datamodule(cfg.data, cfg.seed)
     data.setup("fit")
-    model = build_model(cfg.model, data.class_names())
+    model = build_model(cfg.model, data.class_names(), data.train_set)
     batch = [data.train_set[i] for i in range(2)]
     OOGNetModule(model, "rpn")
     assert not any(p.requires_grad for p in model.roi_heads.parameters())
@@ -166,6 +167,37 @@ def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path, boxes_da
     model = load_oognet(out / "oognet.pt")   # the exported best model, with its stats
     torch.testing.assert_close(model.roi_heads.grasp_std,
                                result_model_stats(ckpt, "roi_heads.grasp_std"))
+
+
+def test_anchor_sizes_come_from_the_profile_the_training_boxes_or_the_config(toy_root,
+                                                                            tmp_path):
+    assert _toy_cfg(tmp_path, toy_root).model.anchor_sizes == "profile"
+    assert resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root).model, None) == (16.0, 32.0, 64.0)
+    cfg = _toy_cfg(tmp_path, toy_root, "model.anchor_sizes=fit")
+    data = build_datamodule(cfg.data, cfg.seed)
+    data.setup("fit")
+    # By hand: sqrt(w·h) of every training box, times the 64 px input's scale (images 96×128).
+    scale = min(64 / 96, 96 / 128)
+    sides = torch.cat([torch.sqrt((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]))
+                       for b in (torch.as_tensor(data.train_set.raw(i)["target"]["boxes"])
+                                 for i in range(len(data.train_set)))]) * scale
+    expected = [round(2 * float(torch.quantile(sides.double(), q))) / 2 for q in (0.1, 0.5, 0.9)]
+    fitted = resolve_anchor_sizes(cfg.model, data.train_set)
+    assert list(fitted) == expected
+    model = build_model(cfg.model, data.class_names(), data.train_set)
+    assert model.config["anchor_sizes"] == fitted
+    assert model.rpn.anchor_generator.sizes == (fitted,)
+    fixed = _toy_cfg(tmp_path, toy_root, "model.anchor_sizes=[8,16,32]")
+    assert resolve_anchor_sizes(fixed.model, None) == (8.0, 16.0, 32.0)
+    with pytest.raises(ValueError, match="needs the training set"):
+        resolve_anchor_sizes(cfg.model, None)
+    for bad in ("[8,16]", "[8,16,-1]", "auto"):
+        with pytest.raises(ValueError, match="model.anchor_sizes must be"):
+            resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root, f"model.anchor_sizes={bad}").model,
+                                 None)
+    with pytest.raises(ValueError, match="not model.profile.anchor_sizes"):
+        resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root,
+                                      "+model.profile.anchor_sizes=[8,16,32]").model, None)
 
 
 def result_model_stats(ckpt: dict, name: str) -> torch.Tensor:
