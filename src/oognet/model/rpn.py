@@ -6,13 +6,13 @@ Shapes: ``N`` images, ``A`` = 9 anchors per location, ``P`` proposals per image.
 Trained with the Faster R-CNN loss as torchvision computes it (binary cross-entropy on
 objectness and smooth L1 on the anchor box codes, over 256 sampled anchors per image).
 
-4.4.1 fixes the number of scales (3), not their sizes. Faster R-CNN's 128-256-512 px suit
-PASCAL objects in ~600 px images; tabletop objects seen from the thesis' camera are far smaller
-in a 224 px input (the rendered set's median object is ~21 px there, ~12 px at the CPU
-profile's 128 px). An anchor much larger than every object never reaches the RPN's 0.7 IoU
-with one, so :func:`fit_anchor_sizes` places the 3 scales on the training set's own object
-sizes (the quantiles of the square root of box area in network-input pixels, ``ANCHOR_
-QUANTILES``), the same data-driven choice YOLOv2 made with k-means anchors.
+4.4.1 fixes the number of scales (3), not their sizes. The profiles scale Faster R-CNN's
+128-256-512 px (PASCAL objects in ~600 px images) to their input; tabletop objects seen from
+the thesis' camera can be far smaller (the rendered set's median object is ~21 px in a 224 px
+input, ~12 px at the CPU profile's 128 px). :func:`fit_anchor_sizes` offers the data-driven
+alternative (``model.anchor_sizes=fit``): the 3 scales at quantiles of the square root of box
+area of the training set in network-input pixels (``ANCHOR_QUANTILES``), in the spirit of
+YOLOv2's k-means anchors.
 """
 
 from __future__ import annotations
