@@ -294,7 +294,7 @@ def resolve_anchor_sizes(cfg_model: DictConfig, train_set: GraspDataset | None,
         return fit_anchor_sizes(boxes, shapes, int(opts["min_size"]), int(opts["max_size"]))
     else:
         sizes = list(value) if OmegaConf.is_list(value) else []
-    if len(sizes) != 3 or not all(float(v) > 0 for v in sizes):
+    if len(sizes) != 3 or not all(isinstance(v, int | float) and v > 0 for v in sizes):
         raise ValueError(f"model.anchor_sizes must be 'profile', 'fit' or 3 positive sizes in "
                          f"px, got {value!r}")
     return float(sizes[0]), float(sizes[1]), float(sizes[2])
@@ -325,8 +325,9 @@ def build_model(cfg_model: DictConfig, class_names: list[str],
 
 
 def training_targets(dataset: GraspDataset) -> list[dict[str, Tensor]]:
-    """Un-augmented targets of every image of ``dataset`` (for :func:`fit_target_stats`)."""
-    return [{k: torch.as_tensor(v) for k, v in dataset.raw(i)["target"].items()}
+    """Un-augmented targets of every image of ``dataset`` (for :func:`fit_target_stats` and
+    fitted anchors), from its annotations without reading the images."""
+    return [{k: torch.as_tensor(v) for k, v in dataset.target(i).items()}
             for i in range(len(dataset))]
 
 

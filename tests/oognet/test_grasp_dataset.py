@@ -60,6 +60,12 @@ def test_dataset_returns_detection_targets(tmp_path):
     assert t["grasp_object"].tolist() == [0, 0, 1]
     np.testing.assert_allclose(t["grasps"][:, 4].numpy(), [math.pi / 2, -math.pi / 6, 0],
                                atol=1e-6)
+    # target() gives the same target from the annotations alone, for every image
+    for i in range(len(ds)):
+        from_images, from_annotations = ds.raw(i)["target"], ds.target(i)
+        assert from_images.keys() == from_annotations.keys()
+        for key, value in from_images.items():
+            np.testing.assert_array_equal(from_annotations[key], value, err_msg=key)
 
 
 def _corrupt(root: Path, edit) -> None:

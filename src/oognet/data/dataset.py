@@ -76,6 +76,14 @@ class GraspDataset(Dataset[Sample]):
         """The COCO ``images`` entry of sample ``index``."""
         return self._images[self.image_ids[index]]
 
+    def target(self, index: int) -> dict[str, np.ndarray]:
+        """The stored (un-augmented) target of sample ``index`` as numpy, from the annotations
+        alone: no image is read (the masks take the image size the annotations declare, which
+        the format checks against each segmentation)."""
+        im = self.image_info(index)
+        t = _target(self._anns[im["id"]], int(im["height"]), int(im["width"]))
+        return {k: v.numpy() for k, v in t.items()}
+
     def raw(self, index: int) -> Sample:
         """The stored sample as numpy: rgb (H, W, 3) uint8, depth_m (H, W) with NaN, target."""
         im = self.image_info(index)
