@@ -31,9 +31,10 @@ is not timed.
 Profiles: ``cpu`` (ResNet-18 variants of every network, 128 px inputs, random starts,
 ``oognet_cpu``'s recipe on 128 images x 8 epochs), ``full`` (thesis sizes: ResNet-50/101,
 224 px, ImageNet weights from ``--weights-dir``, the ``oognet`` budget; for a GPU) and
-``--tiny`` (2 training images, 1 + 1 epochs, tiny widths). In the CPU profile both FCGN
-backbones are ResNet-18, so the ResNet-50 and ResNet-101 rows of one modality are the same
-model (trained, scored and timed once).
+``--tiny`` (2 training images, 1 + 1 epochs, tiny widths). ``--input-size S`` puts every
+model of a profile at ``S`` px (e.g. the CPU profile at 4.4.1's 224 px). In the CPU profile
+both FCGN backbones are ResNet-18, so the ResNet-50 and ResNet-101 rows of one modality are
+the same model (trained, scored and timed once).
 
 Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.csv``,
 ``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, versions),
@@ -56,7 +57,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -191,10 +192,29 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--grconvnet-loss", choices=("balanced", "paper"), default="balanced",
                     help="GR-ConvNet's loss: the paper's pixel mean collapses to 'no grasp' on "
                          "our sparse targets (oognet.baselines.grconvnet); default balanced")
+    ap.add_argument("--input-size", type=int,
+                    help="shorter image side in px for every model (OOGNet, Faster R-CNN and "
+                         "the dense grasp models' square input); default: the profile's "
+                         "(cpu 128, full 224 as in 4.4.1). Anchors stay the profile's")
     ap.add_argument("--override", nargs="*", default=[],
                     help="extra Hydra overrides of OOGNet's config (the budget follows them)")
     ap.add_argument("--no-progress", action="store_true")
     return ap.parse_args(argv)
+
+
+def with_input_size(profile: Profile, size: int | None) -> Profile:
+    """``profile`` with every model's input at ``size`` px on the shorter side: OOGNet's and
+    Faster R-CNN's ``min_size`` (``max_size`` 1.5x, which a 4:3 image never reaches) and the
+    dense grasp models' square input. ``None`` keeps the profile."""
+    if size is None:
+        return profile
+    if size < 32:
+        raise ValueError(f"--input-size must be at least 32 px, got {size}")
+    sizes = {"min_size": size, "max_size": math.ceil(1.5 * size)}
+    return replace(profile, input_size=size,
+                   oognet_overrides=(*profile.oognet_overrides,
+                                     *(f"++model.profile.{k}={v}" for k, v in sizes.items())),
+                   detector_overrides={**profile.detector_overrides, **sizes})
 
 
 def resolve_root(args: argparse.Namespace, profile: Profile, out: Path) -> Path:
@@ -464,7 +484,7 @@ class Run:
 
 def prepare(args: argparse.Namespace, started: datetime) -> Run:
     """Profile, dataset, OOGNet's config and the training budget every model gets."""
-    profile = PROFILES["tiny" if args.tiny else args.profile]
+    profile = with_input_size(PROFILES["tiny" if args.tiny else args.profile], args.input_size)
     pretrained = profile.pretrained if args.pretrained is None else args.pretrained
     out = args.out or ROOT / "outputs" / "table_4_4" / started.strftime("%Y-%m-%d_%H-%M-%S")
     root = resolve_root(args, profile, out)

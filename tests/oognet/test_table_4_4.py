@@ -79,3 +79,19 @@ def test_checkpoint_trained_otherwise_is_refused(tmp_path):
     assert loaded.loaded and loaded.history == [1.0]
     with pytest.raises(ValueError, match=r"m\.pt was trained with other settings \(lr\)"):
         table.load_or_train(path, {"seed": 0, "lr": 0.2}, build, lambda m: [], "cpu")
+
+
+def test_input_size_reaches_every_model():
+    table = _table_module()
+    cpu = table.PROFILES["cpu"]
+    assert table.with_input_size(cpu, None) is cpu
+    p = table.with_input_size(cpu, 224)
+    assert p.input_size == 224
+    assert p.detector_overrides == {"min_size": 224, "max_size": 336}
+    assert p.oognet_overrides[:len(cpu.oognet_overrides)] == cpu.oognet_overrides
+    assert p.oognet_overrides[-2:] == ("++model.profile.min_size=224",
+                                      "++model.profile.max_size=336")
+    tiny = table.with_input_size(table.PROFILES["tiny"], 80)  # the later override wins in Hydra
+    assert tiny.detector_overrides == {"min_size": 80, "max_size": 120}
+    with pytest.raises(ValueError, match="--input-size"):
+        table.with_input_size(cpu, 16)
