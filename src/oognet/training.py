@@ -321,7 +321,15 @@ def build_model(cfg_model: DictConfig, class_names: list[str],
     return oognet(len(class_names), backbone=cfg_model.backbone, weights_path=weights_path,
                   pretrained=bool(cfg_model.pretrained), angle_encoding=cfg_model.angle_encoding,
                   class_names=class_names, anchor_sizes=resolve_anchor_sizes(cfg_model, train_set),
-                  **OmegaConf.to_container(cfg_model.profile))
+                  **loss_weights(cfg_model), **OmegaConf.to_container(cfg_model.profile))
+
+
+def loss_weights(cfg_model: DictConfig) -> dict[str, float]:
+    """λ and λ' of eq. 4.8 from ``model.loss``; 1 and 1 (the thesis') for a model group
+    without it, such as an older run's ``config_resolved.yaml``."""
+    loss = cfg_model.get("loss") or {}
+    return {"box_weight": float(loss.get("box_weight", 1.0)),
+            "grasp_weight": float(loss.get("grasp_weight", 1.0))}
 
 
 def training_targets(dataset: GraspDataset) -> list[dict[str, Tensor]]:

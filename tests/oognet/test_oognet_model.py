@@ -93,6 +93,21 @@ def test_empty_target_image_trains_and_background_only_batch_has_no_box_or_grasp
     assert calls == []  # no foreground ROI: the grasp branch does not run
 
 
+def test_loss_weights_scale_the_box_and_grasp_terms(batch, tmp_path: Path):
+    rgb, depth, targets = batch
+    torch.manual_seed(3)
+    unit = small_model()(rgb, depth, targets)
+    torch.manual_seed(3)
+    model = small_model(box_weight=0.5, grasp_weight=0.0)
+    weighted = model(rgb, depth, targets)
+    assert unit["loss_grasp"] > 0 and weighted["loss_grasp"].item() == 0.0
+    assert torch.allclose(weighted["loss_box_reg"], 0.5 * unit["loss_box_reg"])
+    assert torch.allclose(weighted["loss_classifier"], unit["loss_classifier"])
+    assert load_oognet(save_oognet(model, tmp_path / "m.pt")).roi_heads.grasp_weight == 0.0
+    with pytest.raises(ValueError, match="grasp_weight"):
+        small_model(grasp_weight=-1.0)
+
+
 def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
     rgb, depth, targets = batch
     model = small_model()

@@ -229,3 +229,12 @@ def test_unknown_optimizer_is_named(toy_root, tmp_path):
     model = build_model(_toy_cfg(tmp_path, toy_root).model, ["red_box", "blue_box"])
     with pytest.raises(ValueError, match="model.optimizer.name"):
         OOGNetModule(model, "rpn", optimizer="lbfgs")
+
+
+def test_loss_weights_come_from_model_loss(toy_root, tmp_path):
+    names = ["red_box", "blue_box"]
+    thesis = build_model(_toy_cfg(tmp_path, toy_root).model, names).roi_heads
+    assert (thesis.box_weight, thesis.grasp_weight) == (1.0, 1.0)  # λ = λ' = 1 (4.4.3)
+    cfg = _toy_cfg(tmp_path, toy_root, "model.loss.grasp_weight=0", "model.loss.box_weight=2")
+    heads = build_model(cfg.model, names).roi_heads
+    assert (heads.box_weight, heads.grasp_weight) == (2.0, 0.0)

@@ -164,7 +164,8 @@ class OOGNet(nn.Module):
 def oognet(num_classes: int, backbone: str = "resnet101",
            weights_path: str | os.PathLike[str] | None = None, pretrained: bool = True,
            angle_encoding: str = "angle", norm: str | None = None,
-           class_names: list[str] | None = None, **overrides: Any) -> OOGNet:
+           class_names: list[str] | None = None, box_weight: float = 1.0,
+           grasp_weight: float = 1.0, **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
     ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
@@ -173,7 +174,9 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     :func:`oognet.model.backbone.load_resnet`). New layers start from N(0, 0.02) (4.6.2).
     ``angle_encoding``: ``"angle"`` (5 codes, thesis) or ``"cos_sin"`` (6 codes, ablation).
     ``norm``: ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
-    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
+    ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
+    a term off for ablations). ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g.
+    ``min_size=96``).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
         raise ValueError(f"num_classes must be a positive int, got {num_classes!r}")
@@ -186,6 +189,9 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     norm = norm or ("frozen_bn" if pretrained else "bn")
     if norm not in NORM_LAYERS:
         raise ValueError(f"norm must be one of {tuple(NORM_LAYERS)}, got {norm!r}")
+    for name, weight in (("box_weight", box_weight), ("grasp_weight", grasp_weight)):
+        if not isinstance(weight, int | float) or weight < 0:
+            raise ValueError(f"{name} (λ/λ' of eq. 4.8) must be a number >= 0, got {weight!r}")
     if class_names is not None and len(class_names) != num_classes:
         raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
     opts = {**PROFILE_DEFAULTS[backbone], **overrides}
@@ -204,12 +210,13 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     for new in (rpn.head, box_head, box_predictor, grasp_head.fc):
         init_new_layers_(new)
     roi_heads = OOGNetRoIHeads(roi_pool(), box_head, box_predictor, grasp_head, coder,
-                               batch_size_per_image=opts["rois_per_image"])
+                               batch_size_per_image=opts["rois_per_image"],
+                               box_weight=float(box_weight), grasp_weight=float(grasp_weight))
     # Both streams take ImageNet-normalised input; the depth stream's grey-as-RGB image too.
     transform = GeneralizedRCNNTransform(opts["min_size"], opts["max_size"],
                                          [*IMAGENET_MEAN, *IMAGENET_MEAN],
                                          [*IMAGENET_STD, *IMAGENET_STD])
     config = {"num_classes": num_classes, "backbone": backbone, "angle_encoding": angle_encoding,
               "norm": norm, "class_names": None if class_names is None else list(class_names),
-              **opts}
+              "box_weight": float(box_weight), "grasp_weight": float(grasp_weight), **opts}
     return OOGNet(streams, rpn, roi_heads, transform, config)
