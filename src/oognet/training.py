@@ -279,7 +279,7 @@ def resolve_anchor_sizes(cfg_model: DictConfig, train_set: GraspDataset | None,
     sizes) from ``model.anchor_sizes``: ``profile`` (the profile's scaled Faster R-CNN sizes,
     :data:`oognet.model.model.PROFILE_DEFAULTS`), ``fit`` (quantiles of ``train_set``'s object
     sizes, :func:`oognet.model.rpn.fit_anchor_sizes`) or a list of 3 sizes."""
-    value = cfg_model.get("anchor_sizes", "profile")
+    value = cfg_model.anchor_sizes
     if "anchor_sizes" in cfg_model.profile:
         raise ValueError("set the anchors with model.anchor_sizes, not model.profile.anchor_sizes")
     opts = {**PROFILE_DEFAULTS[cfg_model.backbone], **cfg_model.profile}
@@ -321,15 +321,9 @@ def build_model(cfg_model: DictConfig, class_names: list[str],
     return oognet(len(class_names), backbone=cfg_model.backbone, weights_path=weights_path,
                   pretrained=bool(cfg_model.pretrained), angle_encoding=cfg_model.angle_encoding,
                   class_names=class_names, anchor_sizes=resolve_anchor_sizes(cfg_model, train_set),
-                  **loss_weights(cfg_model), **OmegaConf.to_container(cfg_model.profile))
-
-
-def loss_weights(cfg_model: DictConfig) -> dict[str, float]:
-    """λ and λ' of eq. 4.8 from ``model.loss``; 1 and 1 (the thesis') for a model group
-    without it, such as an older run's ``config_resolved.yaml``."""
-    loss = cfg_model.get("loss") or {}
-    return {"box_weight": float(loss.get("box_weight", 1.0)),
-            "grasp_weight": float(loss.get("grasp_weight", 1.0))}
+                  box_weight=float(cfg_model.loss.box_weight),  # λ, λ' of eq. 4.8
+                  grasp_weight=float(cfg_model.loss.grasp_weight), box_head=cfg_model.box_head,
+                  **OmegaConf.to_container(cfg_model.profile))
 
 
 def training_targets(dataset: GraspDataset) -> list[dict[str, Tensor]]:

@@ -184,6 +184,25 @@ def test_local_weights_go_into_both_streams_and_the_grasp_trunk(tmp_path: Path):
     assert torch.equal(trunk[-1][-1].conv2.weight, net.layer4[-1].conv2.weight)
 
 
+def test_resnet_box_head_is_a_separate_copy_of_the_grasp_trunk(batch, tmp_path: Path):
+    rgb, depth, targets = batch
+    net = resnet18(weights=None)
+    path = tmp_path / "resnet18.pth"
+    torch.save(net.state_dict(), path)
+    model = oognet(2, backbone="resnet18", weights_path=path, box_head="resnet", **SMALL)
+    box_trunk, grasp_trunk = model.roi_heads.box_head[0], model.roi_heads.grasp_head.trunk
+    assert torch.equal(box_trunk[0].conv1.weight, net.layer3[1].conv1.weight)  # same start
+    assert box_trunk[0].conv1.weight is not grasp_trunk[0].conv1.weight  # own weights
+    assert model.roi_heads.box_head(torch.zeros(3, 256, 14, 14)).shape == (3, 512)
+    assert model.roi_heads.box_predictor.cls_score.in_features == 512
+    losses = model(rgb, depth, targets)
+    sum(losses.values()).backward()
+    assert box_trunk[0].conv1.weight.grad.abs().sum() > 0  # the class/box loss reaches it
+    assert load_oognet(save_oognet(model, tmp_path / "m.pt")).config["box_head"] == "resnet"
+    with pytest.raises(ValueError, match="box_head"):
+        small_model(box_head="vgg")
+
+
 def test_resnet18_split_shapes():
     model = small_model()
     assert model.backbone.out_channels == 256

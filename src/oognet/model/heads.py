@@ -11,6 +11,12 @@ a 2×2 max pool to 7×7, then uses torchvision's two-layer MLP (``TwoMLPHead``, 
 Faster R-CNN with FPN does: about 14 M parameters for ResNet-101. The grasp branch keeps the
 thesis' full ResNet deep end; the box head's reduction changes neither the RPN nor the grasp
 branch nor the loss.
+
+An alternative class/box head, :class:`RoIResNetHead` (``box_head="resnet"``), gives the class
+and box branches their own copy of the grasp branch's ResNet deep end, as the ResNet
+Faster R-CNN of He et al. (2016) runs ``conv5`` per ROI: a deep head at the cost of running
+that trunk on every sampled ROI (an ablation; 4.4.2 puts the class/box branches straight on
+the pooled ``layer2`` map).
 """
 
 from __future__ import annotations
@@ -63,6 +69,15 @@ class RoIBoxHead(nn.Sequential):
             nn.MaxPool2d(2),
             TwoMLPHead(reduced_channels * (roi_size // 2) ** 2, representation_size))
         self.out_channels = representation_size
+
+
+class RoIResNetHead(nn.Sequential):
+    """Class/box features from a ResNet deep end (``box_head="resnet"``, see module):
+    ``(R, C, 14, 14)`` -> trunk ``(R, T, 7, 7)`` -> average pool -> ``(R, T)``."""
+
+    def __init__(self, trunk: nn.Module, trunk_channels: int) -> None:
+        super().__init__(trunk, nn.AdaptiveAvgPool2d(1), nn.Flatten(1))
+        self.out_channels = trunk_channels
 
 
 class GraspHead(nn.Module):

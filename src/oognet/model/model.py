@@ -19,6 +19,7 @@ of a smaller ResNet, small input, for CPU runs and tests); see :mod:`oognet.mode
 
 from __future__ import annotations
 
+import copy
 import os
 from typing import Any
 
@@ -30,7 +31,14 @@ from torchvision.models.detection.transform import GeneralizedRCNNTransform
 from torchvision.ops import FrozenBatchNorm2d
 
 from oognet.model.backbone import TwoStreamBackbone, build_backbone
-from oognet.model.heads import GraspHead, OOGNetRoIHeads, RoIBoxHead, init_new_layers_, roi_pool
+from oognet.model.heads import (
+    GraspHead,
+    OOGNetRoIHeads,
+    RoIBoxHead,
+    RoIResNetHead,
+    init_new_layers_,
+    roi_pool,
+)
 from oognet.model.postprocess import resize_grasps
 from oognet.model.rpn import oognet_rpn
 from oognet.model.targets import GraspCoder, TargetStats
@@ -38,6 +46,7 @@ from oognet.model.targets import GraspCoder, TargetStats
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 NORM_LAYERS = {"frozen_bn": FrozenBatchNorm2d, "bn": nn.BatchNorm2d}
+BOX_HEADS = ("mlp", "resnet")  # see oognet.model.heads
 TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
 
 # Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
@@ -165,7 +174,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
            weights_path: str | os.PathLike[str] | None = None, pretrained: bool = True,
            angle_encoding: str = "angle", norm: str | None = None,
            class_names: list[str] | None = None, box_weight: float = 1.0,
-           grasp_weight: float = 1.0, **overrides: Any) -> OOGNet:
+           grasp_weight: float = 1.0, box_head: str = "mlp", **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
     ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
@@ -175,7 +184,9 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     ``angle_encoding``: ``"angle"`` (5 codes, thesis) or ``"cos_sin"`` (6 codes, ablation).
     ``norm``: ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
     ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
-    a term off for ablations). ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g.
+    a term off for ablations). ``box_head``: ``"mlp"`` (reduced ROI + two-layer MLP, default)
+    or ``"resnet"`` (a copy of the grasp trunk; ablation), see :mod:`oognet.model.heads`.
+    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g.
     ``min_size=96``).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
@@ -192,6 +203,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     for name, weight in (("box_weight", box_weight), ("grasp_weight", grasp_weight)):
         if not isinstance(weight, int | float) or weight < 0:
             raise ValueError(f"{name} (λ/λ' of eq. 4.8) must be a number >= 0, got {weight!r}")
+    if box_head not in BOX_HEADS:
+        raise ValueError(f"box_head must be one of {BOX_HEADS}, got {box_head!r}")
     if class_names is not None and len(class_names) != num_classes:
         raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
     opts = {**PROFILE_DEFAULTS[backbone], **overrides}
@@ -202,14 +215,19 @@ def oognet(num_classes: int, backbone: str = "resnet101",
                      post_nms_top_n=dict(zip(("training", "testing"),
                                              opts["rpn_post_nms_top_n"], strict=True)))
     coder = GraspCoder(angle_encoding)
-    box_head = RoIBoxHead(streams.out_channels, opts["box_reduced_channels"],
-                          opts["box_representation"])
-    box_predictor = FastRCNNPredictor(box_head.out_channels, num_classes + 1)
+    # The resnet head is the grasp trunk's twin, with its (ImageNet or ResNet-default) start.
+    roi_box_head = (RoIBoxHead(streams.out_channels, opts["box_reduced_channels"],
+                               opts["box_representation"]) if box_head == "mlp"
+                    else RoIResNetHead(copy.deepcopy(trunk), trunk_channels))
+    box_predictor = FastRCNNPredictor(roi_box_head.out_channels, num_classes + 1)
     grasp_head = GraspHead(trunk, trunk_channels, num_classes, coder.code_size,
                            tuple(opts["grasp_hidden"]))
-    for new in (rpn.head, box_head, box_predictor, grasp_head.fc):
+    new_layers = [rpn.head, box_predictor, grasp_head.fc]
+    if box_head == "mlp":
+        new_layers.insert(1, roi_box_head)  # the order of the random draws of earlier runs
+    for new in new_layers:
         init_new_layers_(new)
-    roi_heads = OOGNetRoIHeads(roi_pool(), box_head, box_predictor, grasp_head, coder,
+    roi_heads = OOGNetRoIHeads(roi_pool(), roi_box_head, box_predictor, grasp_head, coder,
                                batch_size_per_image=opts["rois_per_image"],
                                box_weight=float(box_weight), grasp_weight=float(grasp_weight))
     # Both streams take ImageNet-normalised input; the depth stream's grey-as-RGB image too.
@@ -218,5 +236,6 @@ def oognet(num_classes: int, backbone: str = "resnet101",
                                          [*IMAGENET_STD, *IMAGENET_STD])
     config = {"num_classes": num_classes, "backbone": backbone, "angle_encoding": angle_encoding,
               "norm": norm, "class_names": None if class_names is None else list(class_names),
-              "box_weight": float(box_weight), "grasp_weight": float(grasp_weight), **opts}
+              "box_weight": float(box_weight), "grasp_weight": float(grasp_weight),
+              "box_head": box_head, **opts}
     return OOGNet(streams, rpn, roi_heads, transform, config)
