@@ -19,6 +19,7 @@ from hydra.utils import instantiate
 
 from eegnets.config import CONFIGS, compose_run_config
 from oognet.model import OOGNet, load_oognet
+from oognet.model.heads import RoIBoxHead, RoIResNetHead
 from oognet.training import (
     GraspTrainingData,
     OOGNetModule,
@@ -231,10 +232,13 @@ def test_unknown_optimizer_is_named(toy_root, tmp_path):
         OOGNetModule(model, "rpn", optimizer="lbfgs")
 
 
-def test_loss_weights_come_from_model_loss(toy_root, tmp_path):
+def test_loss_weights_and_box_head_come_from_the_model_config(toy_root, tmp_path):
     names = ["red_box", "blue_box"]
     thesis = build_model(_toy_cfg(tmp_path, toy_root).model, names).roi_heads
     assert (thesis.box_weight, thesis.grasp_weight) == (1.0, 1.0)  # λ = λ' = 1 (4.4.3)
-    cfg = _toy_cfg(tmp_path, toy_root, "model.loss.grasp_weight=0", "model.loss.box_weight=2")
+    assert isinstance(thesis.box_head, RoIBoxHead)
+    cfg = _toy_cfg(tmp_path, toy_root, "model.loss.grasp_weight=0", "model.loss.box_weight=2",
+                   "model.box_head=resnet")
     heads = build_model(cfg.model, names).roi_heads
     assert (heads.box_weight, heads.grasp_weight) == (2.0, 0.0)
+    assert isinstance(heads.box_head, RoIResNetHead)
