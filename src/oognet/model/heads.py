@@ -15,8 +15,9 @@ branch nor the loss.
 An alternative class/box head, :class:`RoIResNetHead` (``box_head="resnet"``), gives the class
 and box branches their own copy of the grasp branch's ResNet deep end, as the ResNet
 Faster R-CNN of He et al. (2016) runs ``conv5`` per ROI: a deep head at the cost of running
-that trunk on every sampled ROI (an ablation; 4.4.2 puts the class/box branches straight on
-the pooled ``layer2`` map).
+that trunk on every sampled ROI. Both fit the thesis' words, "the object classifier and
+bounding box regressor branches are similar to that of Fast R-CNN in structure" (4.4), which
+fix neither their depth nor their width; ``mlp`` is the default, ``resnet`` an ablation.
 """
 
 from __future__ import annotations
