@@ -96,6 +96,23 @@ def test_program_reproduces_the_eager_model(model, files):
     assert not any(p.name.endswith(".tmp") for p in files["program"].parent.iterdir())
 
 
+@pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:FutureWarning")
+def test_resnet_box_head_exports_too(model, tmp_path):
+    torch.manual_seed(0)
+    net = oognet(2, backbone="resnet18", pretrained=False, class_names=NAMES, box_head="resnet",
+                 **SMALL)
+    for name in ("box_mean", "box_std", "grasp_mean", "grasp_std"):  # the fixture's statistics
+        getattr(net.roi_heads, name).copy_(getattr(model.roi_heads, name))
+    net.eval()
+    program = torch.jit.load(str(export_oognet(net, tmp_path / "m.ts", example_size=(H, W))))
+    c, d = detector_inputs(*frame(0))
+    with torch.no_grad():
+        (a,), (b,) = net([c], [d]), program([c], [d])
+    assert a["boxes"].shape[0] > 0
+    for key in a:
+        torch.testing.assert_close(b[key], a[key], atol=1e-5, rtol=1e-5)
+
+
 @pytest.mark.parametrize("kind", ["checkpoint", "program"])
 def test_loader_returns_the_documented_fields_equal_to_the_eager_model(kind, model, files):
     detector = load_grasp_detector(files[kind])
