@@ -186,8 +186,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
     a term off for ablations). ``box_head``: ``"mlp"`` (reduced ROI + two-layer MLP, default)
     or ``"resnet"`` (a copy of the grasp trunk; ablation), see :mod:`oognet.model.heads`.
-    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g.
-    ``min_size=96``).
+    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
         raise ValueError(f"num_classes must be a positive int, got {num_classes!r}")
@@ -222,10 +221,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     box_predictor = FastRCNNPredictor(roi_box_head.out_channels, num_classes + 1)
     grasp_head = GraspHead(trunk, trunk_channels, num_classes, coder.code_size,
                            tuple(opts["grasp_hidden"]))
-    new_layers = [rpn.head, box_predictor, grasp_head.fc]
-    if box_head == "mlp":
-        new_layers.insert(1, roi_box_head)  # the order of the random draws of earlier runs
-    for new in new_layers:
+    mlp_head = (roi_box_head,) if box_head == "mlp" else ()  # a resnet head keeps its start
+    for new in (rpn.head, *mlp_head, box_predictor, grasp_head.fc):
         init_new_layers_(new)
     roi_heads = OOGNetRoIHeads(roi_pool(), roi_box_head, box_predictor, grasp_head, coder,
                                batch_size_per_image=opts["rois_per_image"],
