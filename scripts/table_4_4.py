@@ -37,9 +37,10 @@ both FCGN backbones are ResNet-18, so the ResNet-50 and ResNet-101 rows of one m
 the same model (trained, scored and timed once).
 
 Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.csv``,
-``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, versions),
-``predictions.png`` (a few held-out scenes per model), ``oognet/`` (OOGNet's run folder) and,
-unless ``--checkpoint-dir`` names another folder, ``checkpoints/``. A checkpoint there is
+``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, package versions, CPU,
+the SHA-256 of the annotations), ``predictions.png`` (a few held-out scenes per model),
+``oognet/`` (OOGNet's run folder) and, unless ``--checkpoint-dir`` names another folder,
+``checkpoints/``. A checkpoint there is
 loaded instead of training when it was trained with the same settings; otherwise the script
 stops and names it.
 """
@@ -47,6 +48,8 @@ stops and names it.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import importlib.metadata
 import json
 import math
 import os
@@ -64,7 +67,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torchvision
 from torch import nn
 
 from eegnets.config import compose_run_config
@@ -387,6 +389,39 @@ def oognet_infer(model: nn.Module, device: str) -> Callable[[Sample], Prediction
     return infer
 
 
+# Packages whose builds change the numbers of a seeded run (augmentation, networks, scoring).
+PROVENANCE_PACKAGES = ("torch", "torchvision", "numpy", "scipy", "opencv-python-headless",
+                       "pycocotools", "lightning")
+
+
+def package_versions() -> dict[str, str]:
+    """Python's and :data:`PROVENANCE_PACKAGES`' versions (``"absent"`` when not installed).
+    A seeded run reproduces bit for bit on one machine, but not always across library builds
+    or CPUs, so settings.json records both."""
+    versions = {"python": platform.python_version()}
+    for name in PROVENANCE_PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "absent"
+    return versions
+
+
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (Linux), else what :mod:`platform` knows."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file: identifies the dataset's annotations a table was scored on."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def _pct(x: float) -> float:
     return round(100 * x, 1) if math.isfinite(x) else float("nan")
 
@@ -684,9 +719,8 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         "fps": {"images": min(run.profile.fps_images, len(samples)),
                 "warmup": run.profile.fps_warmup, "batch": 1},
         "train_loss": {k: t.history for k, t in trained.items()},
-        "versions": {"python": platform.python_version(), "torch": torch.__version__,
-                     "torchvision": torchvision.__version__},
-        "machine": platform.processor() or platform.machine(), "budget": run.budget,
+        "versions": package_versions(), "machine": cpu_model(),
+        "dataset_sha256": file_sha256(run.root / "annotations.json"), "budget": run.budget,
     }
     atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(f"outputs: {out}")

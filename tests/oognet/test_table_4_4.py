@@ -5,11 +5,13 @@ and a second run loads the checkpoints instead of training."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import importlib.util
 import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -58,6 +60,9 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     assert settings["seed"] == 0 and settings["epochs"] == 2 and settings["batch_size"] == 2
     assert len(settings["train_ids"]) == 2 and len(settings["test_ids"]) == 1
     assert settings["optimizer_steps"] == 2
+    assert settings["versions"]["numpy"] == np.__version__ and settings["machine"]
+    assert settings["dataset_sha256"] == hashlib.sha256(
+        (root / "annotations.json").read_bytes()).hexdigest()
     for name in ("detector.pt", "grconvnet.pt", "oognet.pt", "oognet.json"):
         assert (ckpt / name).is_file(), name
 
@@ -95,3 +100,11 @@ def test_input_size_reaches_every_model():
     assert tiny.detector_overrides == {"min_size": 80, "max_size": 120}
     with pytest.raises(ValueError, match="--input-size"):
         table.with_input_size(cpu, 16)
+
+
+def test_package_versions_name_what_is_missing(monkeypatch):
+    table = _table_module()
+    monkeypatch.setattr(table, "PROVENANCE_PACKAGES", ("numpy", "no-such-package-here"))
+    versions = table.package_versions()
+    assert versions == {"python": versions["python"], "numpy": np.__version__,
+                        "no-such-package-here": "absent"}
