@@ -8,6 +8,7 @@ import csv
 import hashlib
 import importlib.util
 import json
+import platform
 import sys
 from pathlib import Path
 
@@ -106,5 +107,5 @@ def test_package_versions_name_what_is_missing(monkeypatch):
     table = _table_module()
     monkeypatch.setattr(table, "PROVENANCE_PACKAGES", ("numpy", "no-such-package-here"))
     versions = table.package_versions()
-    assert versions == {"python": versions["python"], "numpy": np.__version__,
+    assert versions == {"python": platform.python_version(), "numpy": np.__version__,
                         "no-such-package-here": "absent"}
