@@ -1,0 +1,296 @@
+"""Table 4.4 over seeds: runs of ``scripts/table_4_4.py`` that differ only in ``--seed``,
+summarised per row (mean, standard deviation and range over seeds) and compared in pairs
+within each run (OOGNet minus the best combined baseline scored by the same invocation).
+
+    python scripts/table_4_4_seeds.py outputs/t44/seed0 outputs/t44/seed1 outputs/t44/seed2 \
+        --out outputs/table_4_4_seeds
+
+Each RUN is a folder written by ``table_4_4.py`` (``table_4_4.csv``, ``settings.json``). The
+runs must agree on what makes their rows comparable: profile, input size, training budget
+(optimiser steps, epochs, batch, the training-image cap), initialisation, the association
+threshold of 4.7.3, OOGNet's overrides apart from its seed and dataset path, the dataset's
+SHA-256 where recorded, and the rows scored; their seeds must differ. Otherwise the script
+stops and names the field and the folders. Package versions and CPU may differ between runs
+(a seed fixes a run on one machine only, see the README): the summary lists them.
+
+A seed changes the train/test split as well as the initialisation, so the paired
+difference, not the spread of one row, is what says whether OOGNet is ahead; with a handful
+of seeds its 95 % interval (Student's t) is wide. The thesis' values (Table 4.4) stand beside
+the means as references.
+
+Writes into ``--out``: ``table_4_4_seeds.md``, ``table_4_4_seeds.csv`` (one line per row) and
+``table_4_4_seeds.png`` (mAPg per seed and row, the same seed joined across rows).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+from oognet.training import atomic_write, atomic_write_text  # noqa: E402
+
+OOGNET = "oognet"
+METRICS = ("mapg", "fps", "box_ap50", "top1_grasp")  # columns of table_4_4.csv
+# settings.json fields that must be equal for rows of two runs to be compared
+SHARED_SETTINGS = ("profile", "optimizer_steps", "epochs", "batch_size", "pretrained",
+                   "grasp_score_threshold", "device")
+# OOGNet overrides that may differ between the runs of one comparison (the seed is the
+# point; the dataset's identity is its hash; progress bars do not change a result)
+PER_RUN_KEYS = ("seed", "data.root", "trainer.enable_progress_bar")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One invocation of table_4_4.py: its folder, settings and rows by key."""
+
+    folder: Path
+    settings: dict[str, Any]
+    rows: dict[str, dict[str, Any]]
+
+    @property
+    def seed(self) -> int:
+        return int(self.settings["seed"])
+
+
+def _float(value: str, where: str) -> float:
+    try:
+        return float(value)
+    except ValueError as err:
+        raise ValueError(f"{where}: {value!r} is not a number") from err
+
+
+def load_run(folder: str | Path) -> Run:
+    """Read ``table_4_4.csv`` and ``settings.json`` of one run; errors name file and field."""
+    folder = Path(folder)
+    table, settings_path = folder / "table_4_4.csv", folder / "settings.json"
+    for path in (table, settings_path):
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: missing; is {folder} an output folder of "
+                                    f"scripts/table_4_4.py?")
+    try:
+        settings = json.loads(settings_path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{settings_path}: not valid JSON ({err})") from err
+    for name in ("seed", *SHARED_SETTINGS, "oognet_overrides"):
+        if name not in settings:
+            raise KeyError(f"{settings_path}: field {name!r} is missing")
+    with table.open(newline="") as f:
+        lines = list(csv.DictReader(f))
+    if not lines:
+        raise ValueError(f"{table}: no rows")
+    rows: dict[str, dict[str, Any]] = {}
+    for i, line in enumerate(lines, start=2):
+        missing = [c for c in ("key", "algorithm", "input_size", "thesis_mapg", "thesis_fps",
+                               *METRICS) if not line.get(c)]
+        if missing:
+            raise KeyError(f"{table}, line {i}: column(s) {', '.join(missing)} missing or empty")
+        row: dict[str, Any] = {"algorithm": line["algorithm"], "key": line["key"],
+                               "loaded": line.get("loaded") == "True"}
+        for c in ("input_size", "thesis_mapg", "thesis_fps", *METRICS):
+            row[c] = _float(line[c], f"{table}, line {i}, column {c!r}")
+        rows[line["key"]] = row
+    return Run(folder, settings, rows)
+
+
+def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
+    """OOGNet's Hydra overrides as applied (the last of a key wins), less PER_RUN_KEYS."""
+    applied: dict[str, str] = {}
+    for item in settings["oognet_overrides"]:
+        key, _, value = item.partition("=")
+        applied[key] = value
+    return {k: v for k, v in applied.items() if k not in PER_RUN_KEYS}
+
+
+def _train_cap(settings: dict[str, Any]) -> int:
+    """Number of training images (the ``data.max_train_images`` cap as applied)."""
+    return len(settings.get("train_ids", []))
+
+
+def check_comparable(runs: Sequence[Run]) -> None:
+    """Stop with the field and folders at fault unless the runs differ only in their seed."""
+    if len(runs) < 2:
+        raise ValueError("give at least two runs (folders of scripts/table_4_4.py)")
+    seeds = [r.seed for r in runs]
+    for seed in sorted(set(seeds)):
+        same = [str(r.folder) for r in runs if r.seed == seed]
+        if len(same) > 1:
+            raise ValueError(f"seed {seed} appears in more than one run: {', '.join(same)}")
+    first = runs[0]
+    checks: list[tuple[str, Any]] = [
+        *((f"settings.json field {name!r}", lambda r, n=name: r.settings[n])
+          for name in SHARED_SETTINGS),
+        ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
+         lambda r: _comparable_overrides(r.settings)),
+        ("number of training images (settings.json 'train_ids')",
+         lambda r: _train_cap(r.settings)),
+        ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),
+        ("input size (table_4_4.csv 'input_size')",
+         lambda r: sorted({row["input_size"] for row in r.rows.values()})),
+    ]
+    for what, value in checks:
+        for other in runs[1:]:
+            if value(other) != value(first):
+                raise ValueError(f"{what} differs: {value(first)!r} in {first.folder}, "
+                                 f"{value(other)!r} in {other.folder}")
+    hashes = {str(r.folder): r.settings.get("dataset_sha256") for r in runs}
+    recorded = {h for h in hashes.values() if h}
+    if len(recorded) > 1:
+        listed = ", ".join(f"{k}: {v}" for k, v in hashes.items())
+        raise ValueError(f"the runs scored different datasets (settings.json "
+                         f"'dataset_sha256'): {listed}")
+
+
+def describe(values: Sequence[float]) -> dict[str, float]:
+    """Mean, sample standard deviation (ddof 1; nan for one value), min and max."""
+    a = np.asarray(values, dtype=float)
+    return {"mean": float(a.mean()), "sd": float(a.std(ddof=1)) if a.size > 1 else math.nan,
+            "min": float(a.min()), "max": float(a.max())}
+
+
+def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
+    """Two-sided Student-t confidence interval of the mean of ``values`` (n >= 2)."""
+    a = np.asarray(values, dtype=float)
+    half = stats.t.ppf(0.5 + level / 2, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size)
+    return float(a.mean() - half), float(a.mean() + half)
+
+
+def summarise(runs: Sequence[Run]) -> list[dict[str, Any]]:
+    """One line per row of Table 4.4: its statistics over the runs' seeds."""
+    lines = []
+    for key, row in runs[0].rows.items():
+        line: dict[str, Any] = {"algorithm": row["algorithm"], "key": key,
+                                "seeds": " ".join(str(r.seed) for r in runs), "n": len(runs),
+                                "thesis_mapg": row["thesis_mapg"],
+                                "thesis_fps": row["thesis_fps"]}
+        for metric in METRICS:
+            for stat, value in describe([r.rows[key][metric] for r in runs]).items():
+                line[f"{metric}_{stat}"] = value
+        lines.append(line)
+    return lines
+
+
+def paired(runs: Sequence[Run]) -> list[dict[str, Any]]:
+    """Per run: OOGNet's mAPg minus the best other row's (points). Empty without both."""
+    out = []
+    for r in runs:
+        others = {k: v for k, v in r.rows.items() if k != OOGNET}
+        if OOGNET not in r.rows or not others:
+            return []
+        best = max(others, key=lambda k: others[k]["mapg"])
+        out.append({"seed": r.seed, "folder": str(r.folder), "oognet": r.rows[OOGNET]["mapg"],
+                    "best_baseline": best, "baseline": others[best]["mapg"],
+                    "difference": r.rows[OOGNET]["mapg"] - others[best]["mapg"]})
+    return out
+
+
+def _fmt(x: float, digits: int = 1) -> str:
+    return "–" if math.isnan(x) else f"{x:.{digits}f}"
+
+
+def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
+             pairs: Sequence[dict[str, Any]]) -> str:
+    """The summary, the per-seed mAPg and the paired comparison as Markdown."""
+    s = runs[0].settings
+    overrides = " ".join(f"{k}={v}" for k, v in _comparable_overrides(s).items())
+    out = [f"# Table 4.4 over {len(runs)} seeds\n",
+           f"Runs: {', '.join(f'{r.folder} (seed {r.seed})' for r in runs)}. Profile "
+           f"{s['profile']}, {s['optimizer_steps']} optimiser steps, {_train_cap(s)} training "
+           f"images; OOGNet overrides: {overrides or 'none'}. "
+           "Mean (sample sd) [min, max] over seeds; thesis values from its Table 4.4.\n",
+           "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | box AP50 (%) "
+           "| top-1 grasp (%) |", "|---|---|---|---|---|---|---|"]
+    for ln in lines:
+        cells = [f"{_fmt(ln[f'{m}_mean'])} ({_fmt(ln[f'{m}_sd'])}) "
+                 f"[{_fmt(ln[f'{m}_min'])}, {_fmt(ln[f'{m}_max'])}]" for m in METRICS]
+        out.append(f"| {ln['algorithm']} | {cells[0]} | {ln['thesis_mapg']:.1f} | {cells[1]} "
+                   f"| {ln['thesis_fps']:.1f} | {cells[2]} | {cells[3]} |")
+    keys = list(runs[0].rows)
+    out += ["", "mAPg (%) per seed:", "",
+            "| seed | " + " | ".join(runs[0].rows[k]["algorithm"] for k in keys) + " |",
+            "|---|" + "---|" * len(keys)]
+    out += [f"| {r.seed} | " + " | ".join(f"{r.rows[k]['mapg']:.1f}" for k in keys) + " |"
+            for r in runs]
+    if pairs:
+        diffs = [p["difference"] for p in pairs]
+        low, high = t_interval(diffs)
+        ahead = sum(d > 0 for d in diffs)
+        each = ", ".join(f"seed {p['seed']}: {p['difference']:+.1f}" for p in pairs)
+        out += ["", f"OOGNet minus the best baseline of the same run (mAPg points): {each}; "
+                f"mean {np.mean(diffs):+.1f}, 95 % t-interval [{low:+.1f}, {high:+.1f}]; "
+                f"OOGNet ahead in {ahead} of {len(pairs)} seeds."]
+    loaded = [f"seed {r.seed}: {', '.join(v['algorithm'] for v in r.rows.values() if v['loaded'])}"
+              for r in runs if any(v["loaded"] for v in r.rows.values())]
+    if loaded:
+        out += ["", "Loaded from the run's --checkpoint-dir instead of trained by it (trained "
+                f"by an earlier invocation): {'; '.join(loaded)}."]
+    versions = {json.dumps(r.settings.get("versions"), sort_keys=True) for r in runs}
+    machines = {str(r.settings.get("machine")) for r in runs}
+    same = "the same in every run" if len(versions) == 1 else "differ between runs"
+    out += ["", f"Package versions of the scoring invocations: {same}; CPU: "
+            f"{', '.join(sorted(machines))}.", ""]
+    return "\n".join(out)
+
+
+def plot(runs: Sequence[Run], path: Path) -> None:
+    """mAPg per seed and row (dots; a line joins one seed's rows), the mean as a bar."""
+    keys = list(runs[0].rows)
+    fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(keys), 4.2))
+    x = np.arange(len(keys))
+    means = [np.mean([r.rows[k]["mapg"] for r in runs]) for k in keys]
+    ax.bar(x, means, width=0.5, color="0.85", label="mean over seeds")
+    for r in runs:
+        ax.plot(x, [r.rows[k]["mapg"] for k in keys], "o-", lw=1, label=f"seed {r.seed}")
+    ax.set_xticks(x, [runs[0].rows[k]["algorithm"].replace(" + ", "\n+ ") for k in keys],
+                  fontsize=8)
+    ax.set_ylabel("test mAPg (%)")
+    thesis = ", ".join(f"{runs[0].rows[k]['thesis_mapg']:.1f}" for k in keys)
+    ax.set_title(f"Table 4.4 over seeds (thesis, GPU + ImageNet: {thesis} %)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write(path, lambda p: p.write_bytes(buf.getvalue()))
+
+
+def write_csv(path: Path, lines: Sequence[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(lines[0]))
+    writer.writeheader()
+    writer.writerows(lines)
+    atomic_write_text(path, buf.getvalue())
+
+
+def main(argv: Sequence[str] | None = None) -> str:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", help="output folders of scripts/table_4_4.py")
+    parser.add_argument("--out", type=Path, default=Path("outputs/table_4_4_seeds"))
+    args = parser.parse_args(argv)
+    runs = sorted((load_run(f) for f in args.runs), key=lambda r: r.seed)
+    check_comparable(runs)
+    lines, pairs = summarise(runs), paired(runs)
+    text = markdown(runs, lines, pairs)
+    print(text)
+    write_csv(args.out / "table_4_4_seeds.csv", lines)
+    atomic_write_text(args.out / "table_4_4_seeds.md", text)
+    plot(runs, args.out / "table_4_4_seeds.png")
+    print(f"outputs: {args.out}")
+    return text
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""scripts/table_4_4_seeds.py on run folders written here with hand-picked numbers: the
+statistics and paired differences against hand-computed values, and refusals that name the
+field and folder at fault."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BASELINE = "Faster-RCNN (RGB) + GR-ConvNet (RGB-D)"
+
+
+def _seeds_module():
+    if "table_4_4_seeds" not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            "table_4_4_seeds", ROOT / "scripts" / "table_4_4_seeds.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["table_4_4_seeds"] = module
+        spec.loader.exec_module(module)
+    return sys.modules["table_4_4_seeds"]
+
+
+def _write_run(folder: Path, seed: int, baseline_mapg: float, oognet_mapg: float,
+               **settings_changes) -> Path:
+    """A folder as scripts/table_4_4.py writes it, reduced to the fields the summary reads."""
+    folder.mkdir(parents=True)
+    settings = {"seed": seed, "profile": "cpu", "optimizer_steps": 576, "epochs": 12,
+                "batch_size": 4, "pretrained": False, "grasp_score_threshold": 0.25,
+                "device": "cpu", "train_ids": list(range(192)),
+                "oognet_overrides": ["experiment=oognet_cpu", "data.max_train_images=128",
+                                     f"data.root=/data/copy{seed}", f"seed={seed}",
+                                     "data.max_train_images=192", "model.box_head=resnet"],
+                "versions": {"torch": "2.14.1"}, "machine": "AMD EPYC",
+                "dataset_sha256": "ab" * 32}
+    settings.update(settings_changes)
+    (folder / "settings.json").write_text(json.dumps(settings))
+    rows = [(BASELINE, "grconvnet_rgbd", baseline_mapg, 72.1, 13.0, 46.9, True),
+            ("OOGNet (RGB-D)", "oognet", oognet_mapg, 80.4, 0.8, 11.1, False)]
+    with (folder / "table_4_4.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["algorithm", "key", "mapg", "thesis_mapg", "fps", "thesis_fps",
+                    "box_ap50", "top1_grasp", "loaded", "input_size"])
+        for name, key, mapg, t_mapg, fps, t_fps, loaded in rows:
+            w.writerow([name, key, mapg, t_mapg, fps, t_fps, 2 * mapg, 30.0, loaded, 128])
+    return folder
+
+
+def test_statistics_and_paired_differences_match_hand_computation(tmp_path, capsys):
+    seeds = _seeds_module()
+    runs = [_write_run(tmp_path / "s2", 2, 10.0, 16.0),  # given out of seed order
+            _write_run(tmp_path / "s0", 0, 16.0, 13.0),
+            _write_run(tmp_path / "s1", 1, 10.0, 17.0)]
+    text = seeds.main([*map(str, runs), "--out", str(tmp_path / "out")])
+    lines = {ln["key"]: ln for ln in csv.DictReader((tmp_path / "out" / "table_4_4_seeds.csv")
+                                                    .open())}
+    base, oog = lines["grconvnet_rgbd"], lines["oognet"]
+    assert base["seeds"] == "0 1 2" and int(base["n"]) == 3
+    assert float(base["mapg_mean"]) == pytest.approx(12.0)
+    assert float(base["mapg_sd"]) == pytest.approx(math.sqrt(12.0))  # (16+4+4) / 2
+    assert (float(base["mapg_min"]), float(base["mapg_max"])) == (10.0, 16.0)
+    assert float(oog["mapg_mean"]) == pytest.approx(46.0 / 3)
+    assert float(oog["box_ap50_mean"]) == pytest.approx(2 * 46.0 / 3)
+    assert float(oog["thesis_mapg"]) == 80.4 and float(base["thesis_fps"]) == 46.9
+    # differences -3, +7, +6: mean 10/3, variance (361 + 121 + 64) / 9 / 2 = 91/3;
+    # t(0.975, 2 dof) = 4.302653
+    half = 4.302653 * math.sqrt(91.0 / 3.0) / math.sqrt(3.0)
+    assert "seed 0: -3.0, seed 1: +7.0, seed 2: +6.0" in text
+    assert f"[{10 / 3 - half:+.1f}, {10 / 3 + half:+.1f}]" in text
+    assert "OOGNet ahead in 2 of 3 seeds" in text
+    assert "seed 0: " + BASELINE in text  # rows loaded from checkpoints are named
+    assert "| 2 | 10.0 | 16.0 |" in text
+    assert (tmp_path / "out" / "table_4_4_seeds.png").stat().st_size > 0
+    assert (tmp_path / "out" / "table_4_4_seeds.md").read_text() == text
+    assert text in capsys.readouterr().out
+
+
+def test_describe_of_one_value_has_no_spread():
+    d = _seeds_module().describe([4.0])
+    assert d["mean"] == d["min"] == d["max"] == 4.0 and math.isnan(d["sd"])
+
+
+@pytest.mark.parametrize(("change", "named"), [
+    ({"optimizer_steps": 1152}, "'optimizer_steps'"),
+    ({"profile": "full"}, "'profile'"),
+    ({"train_ids": list(range(128))}, "number of training images"),
+    ({"oognet_overrides": ["experiment=oognet_cpu", "model.box_head=mlp"]},
+     "OOGNet's overrides"),
+    ({"dataset_sha256": "cd" * 32}, "different datasets"),
+])
+def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, named):
+    seeds = _seeds_module()
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    b = _write_run(tmp_path / "b", 1, 11.0, 12.0, **change)
+    with pytest.raises(ValueError, match=named) as err:
+        seeds.main([str(a), str(b), "--out", str(tmp_path / "out")])
+    assert str(b) in str(err.value)
+    assert not (tmp_path / "out").exists()  # nothing written for a refused comparison
+
+
+def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
+    seeds = _seeds_module()
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    b = _write_run(tmp_path / "b", 1, 11.0, 12.0)
+    settings = json.loads((b / "settings.json").read_text())
+    settings["oognet_overrides"].append("trainer.enable_progress_bar=false")
+    (b / "settings.json").write_text(json.dumps(settings))
+    seeds.check_comparable([seeds.load_run(a), seeds.load_run(b)])
+
+
+def test_a_repeated_seed_and_a_missing_file_are_named(tmp_path):
+    seeds = _seeds_module()
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    b = _write_run(tmp_path / "b", 0, 11.0, 12.0)
+    with pytest.raises(ValueError, match="seed 0 appears in more than one run"):
+        seeds.main([str(a), str(b)])
+    (b / "table_4_4.csv").unlink()
+    with pytest.raises(FileNotFoundError, match="table_4_4.csv"):
+        seeds.load_run(b)
+
+
+def test_a_bad_cell_names_file_line_and_column(tmp_path):
+    seeds = _seeds_module()
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    text = (a / "table_4_4.csv").read_text().replace("13.0", "fast", 1)
+    (a / "table_4_4.csv").write_text(text)
+    with pytest.raises(ValueError, match=r"table_4_4.csv, line 2, column 'fps'"):
+        seeds.load_run(a)
