@@ -43,6 +43,7 @@ from scipy import stats  # noqa: E402
 
 from oognet.training import atomic_write, atomic_write_text  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 OOGNET = "oognet"
 METRICS = ("mapg", "fps", "box_ap50", "top1_grasp")  # columns of table_4_4.csv
 # settings.json fields that must be equal for rows of two runs to be compared
@@ -278,7 +279,7 @@ def write_csv(path: Path, lines: Sequence[dict[str, Any]]) -> None:
 def main(argv: Sequence[str] | None = None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="output folders of scripts/table_4_4.py")
-    parser.add_argument("--out", type=Path, default=Path("outputs/table_4_4_seeds"))
+    parser.add_argument("--out", type=Path, default=ROOT / "outputs" / "table_4_4_seeds")
     args = parser.parse_args(argv)
     runs = sorted((load_run(f) for f in args.runs), key=lambda r: r.seed)
     check_comparable(runs)
