@@ -7,8 +7,8 @@ within each run (OOGNet minus the best combined baseline scored by the same invo
 
 Each RUN is a folder written by ``table_4_4.py`` (``table_4_4.csv``, ``settings.json``). The
 runs must agree on what makes their rows comparable: profile, input size, training budget
-(optimiser steps, epochs, batch, the training-image cap), initialisation, the association
-threshold of 4.7.3, OOGNet's overrides apart from its seed and dataset path, the dataset's
+(optimiser steps, epochs, batch, number of training images), initialisation, the association
+threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the dataset's
 SHA-256 where recorded, and the rows scored; their seeds must differ. Otherwise the script
 stops and names the field and the folders. Package versions and CPU may differ between runs
 (a seed fixes a run on one machine only, see the README): the summary lists them.
