@@ -41,7 +41,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from oognet.training import atomic_write, atomic_write_text  # noqa: E402
+from oognet.training import atomic_write, atomic_write_text, write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OOGNET = "oognet"
@@ -116,8 +116,8 @@ def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
     return {k: v for k, v in applied.items() if k not in PER_RUN_KEYS}
 
 
-def _train_cap(settings: dict[str, Any]) -> int:
-    """Number of training images (the ``data.max_train_images`` cap as applied)."""
+def _n_train(settings: dict[str, Any]) -> int:
+    """Number of training images the run used (after ``data.max_train_images``)."""
     return len(settings.get("train_ids", []))
 
 
@@ -137,7 +137,7 @@ def check_comparable(runs: Sequence[Run]) -> None:
         ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
          lambda r: _comparable_overrides(r.settings)),
         ("number of training images (settings.json 'train_ids')",
-         lambda r: _train_cap(r.settings)),
+         lambda r: _n_train(r.settings)),
         ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),
         ("input size (table_4_4.csv 'input_size')",
          lambda r: sorted({row["input_size"] for row in r.rows.values()})),
@@ -165,8 +165,8 @@ def describe(values: Sequence[float]) -> dict[str, float]:
 def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
     """Two-sided Student-t confidence interval of the mean of ``values`` (n >= 2)."""
     a = np.asarray(values, dtype=float)
-    half = stats.t.ppf(0.5 + level / 2, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size)
-    return float(a.mean() - half), float(a.mean() + half)
+    low, high = stats.t.interval(level, a.size - 1, loc=a.mean(), scale=stats.sem(a))
+    return float(low), float(high)
 
 
 def summarise(runs: Sequence[Run]) -> list[dict[str, Any]]:
@@ -209,7 +209,7 @@ def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
     overrides = " ".join(f"{k}={v}" for k, v in _comparable_overrides(s).items())
     out = [f"# Table 4.4 over {len(runs)} seeds\n",
            f"Runs: {', '.join(f'{r.folder} (seed {r.seed})' for r in runs)}. Profile "
-           f"{s['profile']}, {s['optimizer_steps']} optimiser steps, {_train_cap(s)} training "
+           f"{s['profile']}, {s['optimizer_steps']} optimiser steps, {_n_train(s)} training "
            f"images; OOGNet overrides: {overrides or 'none'}. "
            "Mean (sample sd) [min, max] over seeds; thesis values from its Table 4.4.\n",
            "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | box AP50 (%) "
@@ -266,14 +266,6 @@ def plot(runs: Sequence[Run], path: Path) -> None:
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
     atomic_write(path, lambda p: p.write_bytes(buf.getvalue()))
-
-
-def write_csv(path: Path, lines: Sequence[dict[str, Any]]) -> None:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(lines[0]))
-    writer.writeheader()
-    writer.writerows(lines)
-    atomic_write_text(path, buf.getvalue())
 
 
 def main(argv: Sequence[str] | None = None) -> str:
