@@ -11,6 +11,8 @@ box_head: mlp          # class/box head: mlp (reduced ROI + 2-layer MLP) | resne
 loss:                  # eq. 4.8: L_cls + λ[u>=1] L_box + λ'[u>=1] L_grasp
   box_weight: 1.0      # λ (thesis: 1)
   grasp_weight: 1.0    # λ' (thesis: 1); 0 trains a detector only (ablation)
+  grasp_target: nearest # which rectangle of the object is g (thesis silent): nearest (to the ROI
+                       # centre) | best (min of eq. 4.9 over the object's rectangles; ablation)
 profile: {}            # overrides of oognet.model.model.PROFILE_DEFAULTS: +model.profile.min_size=96
 optimizer:             # 4.6.3: SGD
   name: sgd            # sgd (thesis) | adamw (random-start CPU profile)

@@ -12,7 +12,13 @@ import torch
 
 from oognet.model.loss import grasp_loss, oognet_roi_loss, periodic_difference, smooth_l1
 from oognet.model.postprocess import resize_grasps, select_class_grasps
-from oognet.model.targets import GraspCoder, fit_target_stats, nearest_grasps, wrap_angle
+from oognet.model.targets import (
+    GraspCoder,
+    best_grasp_codes,
+    fit_target_stats,
+    nearest_grasps,
+    wrap_angle,
+)
 
 pytestmark = pytest.mark.unit
 
@@ -128,6 +134,24 @@ def test_nearest_grasp_of_the_matched_object_is_the_target():
     assert valid.tolist() == [True, True, False]  # object 2 has no grasp
     assert torch.equal(target[0], grasps[1])
     assert torch.equal(target[1], grasps[2])
+
+
+def test_best_grasp_is_the_candidate_of_least_grasp_loss():
+    pred = torch.tensor([[0.0, 0.0, 0.0, 0.0, 0.1],
+                         [1.0, 1.0, 0.0, 0.0, 2.9]])
+    candidates = torch.tensor([
+        [[0.2, 0.0, 0.0, 0.0, 0.1], [0.0, 0.0, 0.0, 0.0, 0.1], [3.0, 0.0, 0.0, 0.0, 0.1]],
+        # ROI 1: candidate 0 is nearer but masked out (another object's rectangle); of the
+        # other two, candidate 2 differs by a full angle period (3.0 - 2.9 + ... see below).
+        [[1.0, 1.0, 0.0, 0.0, 2.9], [1.0, 1.0, 0.0, 0.0, 1.4], [1.0, 1.0, 0.0, 0.0, -0.1]]])
+    mask = torch.tensor([[True, True, True], [False, True, True]])
+    assert torch.equal(best_grasp_codes(pred, candidates, mask), candidates[[0, 1], [1, 1]])
+    # With the angle code periodic in 3.0 units, -0.1 is 2.9 - 3.0: no angle difference at all.
+    assert torch.equal(best_grasp_codes(pred, candidates, mask, angle_period=3.0),
+                       candidates[[0, 1], [1, 2]])
+    assert best_grasp_codes(pred[:0], candidates[:0], mask[:0]).shape == (0, 5)
+    with pytest.raises(ValueError, match="at least one candidate"):
+        best_grasp_codes(pred, candidates, torch.tensor([[True, False, False], [False] * 3]))
 
 
 def test_fit_target_stats_shapes_and_determinism():

@@ -108,6 +108,37 @@ def test_loss_weights_scale_the_box_and_grasp_terms(batch, tmp_path: Path):
         small_model(grasp_weight=-1.0)
 
 
+def test_best_grasp_target_is_the_minimum_over_the_objects_rectangles(batch, tmp_path: Path):
+    """``grasp_target="best"``: each ROI's grasp loss is the least over its object's two
+    rectangles, so with the same weights and the same sampled ROIs the total grasp loss is
+    below that of the nearest-centre target, and only the grasp term changes. Each object gets a
+    rectangle at its centre far wider than the object (nearest to most ROIs, a poor fit for an
+    untrained prediction of codes near 0) and one of the object's width 2 px beside it."""
+    rgb, depth, targets = batch
+    for t in targets:
+        (x1, y1, x2, y2), theta = t["boxes"][0].tolist(), float(t["grasps"][0, 4])
+        cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
+        t["grasps"] = torch.tensor([[cx, cy, 8.0 * (x2 - x1), 6.0, theta],
+                                    [cx + 2.0, cy, x2 - x1, 6.0, theta]])
+    torch.manual_seed(5)
+    nearest_model = small_model()
+    torch.manual_seed(7)
+    nearest = nearest_model(rgb, depth, targets)
+    best_model = small_model(grasp_target="best")
+    best_model.load_state_dict(nearest_model.state_dict())
+    torch.manual_seed(7)  # same ROI sample and dropout masks
+    best = best_model(rgb, depth, targets)
+    assert 0 < best["loss_grasp"] < nearest["loss_grasp"]
+    for k in ("loss_objectness", "loss_rpn_box_reg", "loss_classifier", "loss_box_reg"):
+        assert torch.equal(best[k], nearest[k]), k
+    best["loss_grasp"].backward()
+    assert best_model.roi_heads.grasp_head.fc[0].weight.grad.abs().sum() > 0
+    loaded = load_oognet(save_oognet(best_model, tmp_path / "m.pt"))
+    assert loaded.roi_heads.grasp_target == "best"
+    with pytest.raises(ValueError, match="grasp_target"):
+        small_model(grasp_target="random")
+
+
 def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
     rgb, depth, targets = batch
     model = small_model()

@@ -30,7 +30,14 @@ from torchvision.ops import MultiScaleRoIAlign
 
 from oognet.model.loss import oognet_roi_loss
 from oognet.model.postprocess import select_class_grasps
-from oognet.model.targets import GraspCoder, TargetStats, nearest_grasps
+from oognet.model.targets import (
+    GRASP_TARGETS,
+    GraspCoder,
+    TargetStats,
+    best_grasp_codes,
+    nearest_grasps,
+    object_grasp_mask,
+)
 
 ROI_SIZE = 14  # 4.4.2: pooled ROI of 14×14
 NEW_LAYER_STD = 0.02  # 4.6.2: new layers from N(0, 0.02)
@@ -150,7 +157,7 @@ class OOGNetRoIHeads(RoIHeads):
                  batch_size_per_image: int = 128, positive_fraction: float = 0.25,
                  score_thresh: float = 0.05, nms_thresh: float = 0.5,
                  detections_per_img: int = 100, box_weight: float = 1.0,
-                 grasp_weight: float = 1.0) -> None:
+                 grasp_weight: float = 1.0, grasp_target: str = "nearest") -> None:
         # Box codes without torchvision's fixed weights: normalisation is by the buffers.
         super().__init__(box_roi_pool, box_head, box_predictor, fg_iou_thresh, bg_iou_thresh,
                          batch_size_per_image, positive_fraction, (1.0, 1.0, 1.0, 1.0),
@@ -166,6 +173,9 @@ class OOGNetRoIHeads(RoIHeads):
         self.grasp_decoder = GraspDecoder(self.grasp_coder)
         self.box_weight = box_weight
         self.grasp_weight = grasp_weight
+        if grasp_target not in GRASP_TARGETS:
+            raise ValueError(f"grasp_target must be one of {GRASP_TARGETS}, got {grasp_target!r}")
+        self.grasp_target = grasp_target  # which rectangle a ROI regresses (oognet.model.targets)
         d = self.grasp_coder.code_size
         self.register_buffer("box_mean", torch.zeros(4))
         self.register_buffer("box_std", torch.tensor(DEFAULT_BOX_STD))
@@ -200,6 +210,22 @@ class OOGNetRoIHeads(RoIHeads):
         no_losses: dict[str, Tensor] = {}
         return self._detect(features, proposals, image_shapes), no_losses
 
+    def _grasp_candidates(self, rois: Tensor, objects: Tensor, target: dict[str, Tensor],
+                          ) -> tuple[Tensor, Tensor, Tensor]:
+        """Foreground ROIs ``rois`` ``(F0, 4)`` matched to ``objects`` ``(F0,)`` -> the indices
+        ``(F,)`` of those whose object has a grasp, their candidate target grasps ``(F, G, 5)``
+        and which candidates are real ``(F, G)``: the nearest one (``G = 1``) or all of the
+        object's rectangles, padded (``"best"``)."""
+        grasps, grasp_object = target["grasps"], target["grasp_object"]
+        if self.grasp_target == "nearest":
+            nearest, valid = nearest_grasps(rois, objects, grasps, grasp_object)
+            keep = torch.nonzero(valid).squeeze(1)
+            return keep, nearest[keep, None], valid[keep, None]
+        mask = object_grasp_mask(objects, grasp_object)
+        keep = torch.nonzero(mask.any(dim=1)).squeeze(1)
+        candidates = grasps.to(rois.dtype)[None].expand(keep.shape[0], -1, -1)
+        return keep, candidates, mask[keep]
+
     def _losses(self, features: dict[str, Tensor], proposals: list[Tensor],
                 image_shapes: list[tuple[int, int]],
                 targets: list[dict[str, Tensor]]) -> dict[str, Tensor]:
@@ -207,21 +233,29 @@ class OOGNetRoIHeads(RoIHeads):
             proposals, targets)
         pooled = self.box_roi_pool(features, proposals, image_shapes)  # (R, C, 14, 14)
         class_logits, box_regression = self.box_predictor(self.box_head(pooled))
-        grasp_rois, grasp_codes, offset = [], [], 0
+        d = self.grasp_coder.code_size
+        grasp_rois, candidates, masks, offset = [], [], [], 0
         for rois, objects, lab, t in zip(proposals, matched_idxs, labels, targets, strict=True):
             fg = torch.nonzero(lab >= 1).squeeze(1)
-            grasps, valid = nearest_grasps(rois[fg], objects[fg], t["grasps"], t["grasp_object"])
-            keep = fg[valid]
-            grasp_rois.append(keep + offset)
-            grasp_codes.append(self.grasp_coder.encode(grasps[valid], rois[keep]))
+            keep, cand, mask = self._grasp_candidates(rois[fg], objects[fg], t)
+            f, g = mask.shape
+            codes = self.grasp_coder.encode(cand.reshape(-1, 5),
+                                            rois[fg[keep]].repeat_interleave(g, dim=0))
+            candidates.append((codes.reshape(f, g, d) - self.grasp_mean) / self.grasp_std)
+            masks.append(mask)
+            grasp_rois.append(fg[keep] + offset)
             offset += rois.shape[0]
         idx = torch.cat(grasp_rois)
-        grasp_targets = (torch.cat(grasp_codes) - self.grasp_mean) / self.grasp_std
-        d_k = self.grasp_head.code_size * self.grasp_head.num_classes
+        all_labels = torch.cat(labels)
         grasp_regression = (self.grasp_head(pooled[idx]) if idx.numel()
-                            else pooled.new_zeros((0, d_k)))
+                            else pooled.new_zeros((0, d * self.grasp_head.num_classes)))
+        # The target of each ROI among its candidates, judged by its own class's prediction.
+        preds = select_class_grasps(grasp_regression, all_labels[idx], d).split(
+            [m.shape[0] for m in masks])
+        grasp_targets = torch.cat([best_grasp_codes(p, c, m, self._angle_period())
+                                   for p, c, m in zip(preds, candidates, masks, strict=True)])
         box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
-        return oognet_roi_loss(class_logits, box_regression, grasp_regression, torch.cat(labels),
+        return oognet_roi_loss(class_logits, box_regression, grasp_regression, all_labels,
                                box_targets, grasp_targets, idx, self._angle_period(),
                                self.box_weight, self.grasp_weight)
 

@@ -174,7 +174,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
            weights_path: str | os.PathLike[str] | None = None, pretrained: bool = True,
            angle_encoding: str = "angle", norm: str | None = None,
            class_names: list[str] | None = None, box_weight: float = 1.0,
-           grasp_weight: float = 1.0, box_head: str = "mlp", **overrides: Any) -> OOGNet:
+           grasp_weight: float = 1.0, box_head: str = "mlp", grasp_target: str = "nearest",
+           **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
     ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
@@ -186,6 +187,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
     a term off for ablations). ``box_head``: ``"mlp"`` (reduced ROI + two-layer MLP, default)
     or ``"resnet"`` (a copy of the grasp trunk; ablation), see :mod:`oognet.model.heads`.
+    ``grasp_target``: which of an object's rectangles a ROI regresses, ``"nearest"`` (default)
+    or ``"best"`` (ablation), see :mod:`oognet.model.targets`.
     ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
@@ -226,7 +229,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
         init_new_layers_(new)
     roi_heads = OOGNetRoIHeads(roi_pool(), roi_box_head, box_predictor, grasp_head, coder,
                                batch_size_per_image=opts["rois_per_image"],
-                               box_weight=float(box_weight), grasp_weight=float(grasp_weight))
+                               box_weight=float(box_weight), grasp_weight=float(grasp_weight),
+                               grasp_target=grasp_target)
     # Both streams take ImageNet-normalised input; the depth stream's grey-as-RGB image too.
     transform = GeneralizedRCNNTransform(opts["min_size"], opts["max_size"],
                                          [*IMAGENET_MEAN, *IMAGENET_MEAN],
@@ -234,5 +238,5 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     config = {"num_classes": num_classes, "backbone": backbone, "angle_encoding": angle_encoding,
               "norm": norm, "class_names": None if class_names is None else list(class_names),
               "box_weight": float(box_weight), "grasp_weight": float(grasp_weight),
-              "box_head": box_head, **opts}
+              "box_head": box_head, "grasp_target": grasp_target, **opts}
     return OOGNet(streams, rpn, roi_heads, transform, config)

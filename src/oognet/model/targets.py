@@ -19,6 +19,16 @@ ROI's axes. The angle is periodic: θ and θ + π are the same rectangle. Two en
   ±π/2.
 * ``"cos_sin"`` (ablation, as GR-ConvNet): the target is ``(cos 2θ, sin 2θ)``, continuous and
   invariant under θ -> θ + π by construction; decoded with ``θ = atan2(sin, cos) / 2``.
+
+An object has several grasp rectangles and a ROI regresses one. 4.4.3 does not say which one is
+the target ``g``; two rules are offered (``grasp_target``):
+
+* ``"nearest"`` (default): the rectangle whose centre is nearest the ROI's centre
+  (:func:`nearest_grasps`), a fixed target per ROI.
+* ``"best"`` (ablation): the rectangle the current prediction is nearest to in the grasp loss,
+  i.e. L_grasp = min over the object's rectangles g of eq. 4.9 (:func:`best_grasp_codes`). A
+  prediction counts as correct when it matches any of the object's rectangles (4.7.3), and this
+  loss asks for exactly that, instead of one rectangle chosen by geometry.
 """
 
 from __future__ import annotations
@@ -32,7 +42,10 @@ from torch import Tensor
 from torchvision.models.detection._utils import BoxCoder
 from torchvision.ops import box_iou
 
+from oognet.model.loss import grasp_loss
+
 ANGLE_ENCODINGS = ("angle", "cos_sin")
+GRASP_TARGETS = ("nearest", "best")
 _LOG_SIZE_CLIP = math.log(1000.0 / 16)  # as torchvision's BoxCoder: keeps exp() finite
 
 
@@ -99,10 +112,38 @@ def nearest_grasps(rois: Tensor, objects: Tensor, grasps: Tensor,
             rois.shape[0], dtype=torch.bool, device=rois.device)
     centres = 0.5 * (rois[:, :2] + rois[:, 2:])
     dist = torch.cdist(centres, grasps[:, :2].to(rois.dtype))  # (R, G)
-    same = objects[:, None] == grasp_object[None, :]
+    same = object_grasp_mask(objects, grasp_object)
     dist = dist.masked_fill(~same, math.inf)
     best = dist.argmin(dim=1)
     return grasps[best].to(rois.dtype), same.any(dim=1)
+
+
+def object_grasp_mask(objects: Tensor, grasp_object: Tensor) -> Tensor:
+    """``(R, G)`` True where grasp ``g`` belongs to the object ROI ``r`` is matched to;
+    ``objects`` ``(R,)`` and ``grasp_object`` ``(G,)`` index the image's boxes."""
+    return objects[:, None] == grasp_object[None, :]
+
+
+def best_grasp_codes(pred: Tensor, candidates: Tensor, mask: Tensor,
+                     angle_period: float | None = None) -> Tensor:
+    """Per ROI, the candidate target the prediction is nearest to in the grasp loss (eq. 4.9),
+    so that L_grasp(pred, chosen) = min over candidates (``grasp_target="best"``).
+
+    ``pred`` ``(F, D)`` and ``candidates`` ``(F, G, D)`` are normalised codes, ``mask``
+    ``(F, G)`` marks each ROI's real candidates (at least one per row); ``angle_period`` as in
+    :func:`oognet.model.loss.grasp_loss`. Returns ``(F, D)``. The choice is made without
+    gradient: the gradient of a minimum is that of its smallest term.
+    """
+    f, g, d = candidates.shape
+    if f == 0:
+        return candidates.new_zeros((0, d))
+    if not bool(mask.any(dim=1).all()):
+        raise ValueError("best_grasp_codes needs at least one candidate per ROI")
+    with torch.no_grad():
+        cost = grasp_loss(pred.detach()[:, None].expand(f, g, d).reshape(-1, d),
+                          candidates.reshape(-1, d), angle_period).reshape(f, g)
+        best = cost.masked_fill(~mask, math.inf).argmin(dim=1)
+    return candidates[torch.arange(f, device=candidates.device), best]
 
 
 @dataclass(frozen=True)
@@ -136,6 +177,7 @@ def fit_target_stats(targets: Iterable[Mapping[str, Tensor]], coder: GraspCoder,
 
     ``targets`` are detection-convention dicts with ``boxes`` ``(R, 4)``, ``grasps`` ``(G, 5)``
     and ``grasp_object`` ``(G,)``. A standard deviation of 0 (a constant code) becomes 1.
+    ``grasp_target="best"`` uses the same statistics: they only set the units of the codes.
     """
     box_coder = BoxCoder(weights=(1.0, 1.0, 1.0, 1.0))
     generator = torch.Generator().manual_seed(seed)
