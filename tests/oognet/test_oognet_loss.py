@@ -141,8 +141,8 @@ def test_best_grasp_is_the_candidate_of_least_grasp_loss():
                          [1.0, 1.0, 0.0, 0.0, 2.9]])
     candidates = torch.tensor([
         [[0.2, 0.0, 0.0, 0.0, 0.1], [0.0, 0.0, 0.0, 0.0, 0.1], [3.0, 0.0, 0.0, 0.0, 0.1]],
-        # ROI 1: candidate 0 is nearer but masked out (another object's rectangle); of the
-        # other two, candidate 2 differs by a full angle period (3.0 - 2.9 + ... see below).
+        # ROI 1: candidate 0 equals the prediction but is masked out (another object's
+        # rectangle); candidate 1 is 1.5 off in angle (cost 1.0), candidate 2 3.0 off (2.5).
         [[1.0, 1.0, 0.0, 0.0, 2.9], [1.0, 1.0, 0.0, 0.0, 1.4], [1.0, 1.0, 0.0, 0.0, -0.1]]])
     mask = torch.tensor([[True, True, True], [False, True, True]])
     assert torch.equal(best_grasp_codes(pred, candidates, mask), candidates[[0, 1], [1, 1]])
