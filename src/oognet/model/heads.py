@@ -214,8 +214,8 @@ class OOGNetRoIHeads(RoIHeads):
                           ) -> tuple[Tensor, Tensor, Tensor]:
         """Foreground ROIs ``rois`` ``(F0, 4)`` matched to ``objects`` ``(F0,)`` -> the indices
         ``(F,)`` of those whose object has a grasp, their candidate target grasps ``(F, G, 5)``
-        and which candidates are real ``(F, G)``: the nearest one (``G = 1``) or all of the
-        object's rectangles, padded (``"best"``)."""
+        and which candidates are the object's ``(F, G)``: the nearest one (``G = 1``), or every
+        rectangle of the image with the object's marked (``"best"``)."""
         grasps, grasp_object = target["grasps"], target["grasp_object"]
         if self.grasp_target == "nearest":
             nearest, valid = nearest_grasps(rois, objects, grasps, grasp_object)
