@@ -250,13 +250,14 @@ class OOGNetRoIHeads(RoIHeads):
         grasp_regression = (self.grasp_head(pooled[idx]) if idx.numel()
                             else pooled.new_zeros((0, d * self.grasp_head.num_classes)))
         # The target of each ROI among its candidates, judged by its own class's prediction.
+        period = self._angle_period()
         preds = select_class_grasps(grasp_regression, all_labels[idx], d).split(
             [m.shape[0] for m in masks])
-        grasp_targets = torch.cat([best_grasp_codes(p, c, m, self._angle_period())
+        grasp_targets = torch.cat([best_grasp_codes(p, c, m, period)
                                    for p, c, m in zip(preds, candidates, masks, strict=True)])
         box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
         return oognet_roi_loss(class_logits, box_regression, grasp_regression, all_labels,
-                               box_targets, grasp_targets, idx, self._angle_period(),
+                               box_targets, grasp_targets, idx, period,
                                self.box_weight, self.grasp_weight)
 
     def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
