@@ -76,6 +76,7 @@ from oognet.baselines.grconvnet import GRConvNet
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.data.visualize import save_figure
 from oognet.metrics.mapg import GraspEvaluation, Predictions, evaluate
+from oognet.metrics.rectangle import GRASP_OUTCOMES
 from oognet.model import load_oognet
 from oognet.training import (
     atomic_write,
@@ -89,6 +90,7 @@ from oognet.training import (
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURE_SCORE = 0.5  # detections drawn in predictions.png
+OUTCOMES = (*GRASP_OUTCOMES, "undetected")  # columns top1_<outcome> (oognet.metrics.mapg)
 FIGURE_FALLBACK = 3  # drawn instead when none reaches FIGURE_SCORE
 
 
@@ -425,6 +427,13 @@ def _pct(x: float) -> float:
     return round(100 * x, 1) if math.isfinite(x) else float("nan")
 
 
+def top1_outcome_shares(ev: GraspEvaluation) -> dict[str, float]:
+    """``top1_<outcome>``: % of the test objects per top-1 grasp outcome (they sum to 100)."""
+    total = sum(ev.top1_outcomes.values())
+    return {f"top1_{o}": _pct(ev.top1_outcomes[o] / total if total else float("nan"))
+            for o in OUTCOMES}
+
+
 def markdown(rows: list[dict[str, Any]], budget: str) -> str:
     """Table 4.4 as Markdown, ours beside the thesis'."""
     lines = ["| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | box AP50 (%) "
@@ -434,6 +443,12 @@ def markdown(rows: list[dict[str, Any]], budget: str) -> str:
         lines.append(f"| {r['algorithm']} | {r['mapg']:.1f} | {r['thesis_mapg']:.1f} "
                      f"| {r['fps']:.1f} | {r['thesis_fps']:.1f} | {r['box_ap50']:.1f} "
                      f"| {r['top1_grasp']:.1f} | {r['networks']} | {r['train_s']:.0f} |")
+    lines += ["", "Top-1 grasp of each test object (% of objects; its highest-scoring detection "
+              "of its class with box IoU > 0.5, under the rectangle metric of 4.7.3):", "",
+              "| Algorithm | correct | angle off (overlap ok) | overlap too small (angle ok) "
+              "| both fail | no detection |", "|---|---|---|---|---|---|"]
+    lines += [f"| {r['algorithm']} | " + " | ".join(f"{r[f'top1_{o}']:.1f}" for o in OUTCOMES)
+              + " |" for r in rows]
     return ("\n".join(lines) + f"\n\n{budget} fps: single images incl. pre- and "
             f"post-processing; train (s): wall time, the detector's included in the combined "
             f"rows.\n")
@@ -682,6 +697,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                      "thesis_fps": r.thesis_fps, "box_ap50": _pct(ev.detection_ap50),
                      "box_map": _pct(ev.detection_map),
                      "top1_grasp": _pct(ev.top1_grasp_success),
+                     **top1_outcome_shares(ev),
                      "networks": networks_run(r, run, trained),
                      "train_s": round(trained[key].train_s + detector_s, 1),
                      "loaded": trained[key].loaded, "n_test": len(samples),

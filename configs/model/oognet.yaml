@@ -8,6 +8,8 @@ anchor_sizes: profile  # 4.4.1: 3 scales x 3 ratios. profile (scaled Faster R-CN
 angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ))
 box_head: mlp          # class/box head: mlp (reduced ROI + 2-layer MLP) | resnet (ablation: a
                        # copy of the grasp trunk per ROI); oognet.model.heads
+grasp_output: per_class # 4.4.2: 5·k outputs, one grasp per class | agnostic (ablation: one
+                       # grasp shared by all classes)
 loss:                  # eq. 4.8: L_cls + λ[u>=1] L_box + λ'[u>=1] L_grasp
   box_weight: 1.0      # λ (thesis: 1)
   grasp_weight: 1.0    # λ' (thesis: 1); 0 trains a detector only (ablation)

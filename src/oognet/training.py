@@ -323,7 +323,7 @@ def build_model(cfg_model: DictConfig, class_names: list[str],
                   class_names=class_names, anchor_sizes=resolve_anchor_sizes(cfg_model, train_set),
                   box_weight=float(cfg_model.loss.box_weight),  # λ, λ' of eq. 4.8
                   grasp_weight=float(cfg_model.loss.grasp_weight), box_head=cfg_model.box_head,
-                  grasp_target=cfg_model.loss.grasp_target,
+                  grasp_target=cfg_model.loss.grasp_target, grasp_output=cfg_model.grasp_output,
                   **OmegaConf.to_container(cfg_model.profile))
 
 

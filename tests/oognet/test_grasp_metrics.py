@@ -7,11 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from oognet.metrics.mapg import GroundTruth, Predictions, average_precision, evaluate, mapg
+from oognet.metrics.mapg import (
+    GroundTruth,
+    Predictions,
+    average_precision,
+    evaluate,
+    mapg,
+    top1_grasp_outcomes,
+)
 from oognet.metrics.rectangle import (
     angle_difference_rad,
     corners_to_grasps,
     grasp_corners,
+    grasp_outcome,
     is_grasp_correct,
     jaccard_matrix,
 )
@@ -122,6 +130,33 @@ def test_mapg_on_hand_built_predictions():
     ap1 = (51 + 50 * 2 / 3) / 101
     assert ev.detection_ap50 == pytest.approx((ap1 + 1) / 2, abs=1e-6)
     assert ev.detection_map == pytest.approx((ap1 + 1) / 2, abs=1e-6)
+
+
+def test_grasp_outcome_names_the_condition_that_fails():
+    bar, square = [50.0, 50.0, 40.0, 10.0, 0.0], [150.0, 50.0, 20.0, 20.0, 0.0]
+    gt = np.array([bar, square])
+    assert grasp_outcome(np.array(bar), gt) == "correct"
+    # the square turned a quarter: the same polygon (J = 1), 90° off -> angle
+    assert grasp_outcome(np.array([150.0, 50.0, 20.0, 20.0, D(90)]), gt) == "angle"
+    # the bar turned 45° in place: J = 100/sin45 / (800 - 100/sin45) = 0.215, 45° off -> both
+    assert grasp_outcome(np.array([50.0, 50.0, 40.0, 10.0, D(45)]), gt) == "both"
+    # aligned with both but overlapping neither -> overlap
+    assert grasp_outcome(np.array([100.0, 150.0, 40.0, 10.0, D(10)]), gt) == "overlap"
+    assert grasp_outcome(np.array(bar), np.zeros((0, 5))) == "both"
+
+
+def test_top1_outcomes_count_every_object_once():
+    gts, preds = _hand_built()
+    # an object of class 3 that nothing detects
+    g_b = gts[1]
+    gts[1] = GroundTruth(boxes=np.vstack([g_b.boxes, [[300, 0, 340, 40]]]),
+                         labels=np.array([1, 3]),
+                         grasps=[*g_b.grasps, np.array([[320, 20, 20, 8, 0]], float)])
+    # A/1 and B/1 correct; A/2's top-1 grasp is the bar turned 45° (J = 0.215) -> both
+    assert top1_grasp_outcomes(gts, preds) == {"undetected": 1, "correct": 2, "angle": 0,
+                                               "overlap": 0, "both": 1}
+    ev = evaluate(gts, preds)
+    assert ev.top1_outcomes["undetected"] == 1 and ev.top1_grasp_success == pytest.approx(2 / 4)
 
 
 def test_matching_takes_the_object_whose_grasp_fits():

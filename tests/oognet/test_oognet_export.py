@@ -97,9 +97,10 @@ def test_program_reproduces_the_eager_model(model, files):
 
 
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:FutureWarning")
-def test_resnet_box_head_exports_too(model, tmp_path):
+@pytest.mark.parametrize("ablation", [{"box_head": "resnet"}, {"grasp_output": "agnostic"}])
+def test_ablations_export_too(model, tmp_path, ablation):
     torch.manual_seed(0)
-    net = oognet(2, backbone="resnet18", pretrained=False, class_names=NAMES, box_head="resnet",
+    net = oognet(2, backbone="resnet18", pretrained=False, class_names=NAMES, **ablation,
                  **SMALL)
     for name in ("box_mean", "box_std", "grasp_mean", "grasp_std"):  # the fixture's statistics
         getattr(net.roi_heads, name).copy_(getattr(model.roi_heads, name))

@@ -176,6 +176,8 @@ def test_select_class_grasps_takes_the_predicted_class_block():
     assert torch.equal(out[0], reg[0, 10:15]) and torch.equal(out[1], reg[1, 0:5])
     with pytest.raises(ValueError, match="object classes 1..3"):
         select_class_grasps(reg, torch.tensor([0, 1]), 5)
+    agnostic = reg[:, :5]  # one class-agnostic block serves every class
+    assert torch.equal(select_class_grasps(agnostic, torch.tensor([3, 1]), 5), agnostic)
 
 
 def test_resize_grasps():

@@ -139,6 +139,31 @@ def test_best_grasp_target_is_the_minimum_over_the_objects_rectangles(batch, tmp
         small_model(grasp_target="random")
 
 
+def test_agnostic_grasp_output_trains_one_grasp_from_every_class(batch, tmp_path: Path):
+    """``grasp_output="agnostic"``: 5 grasp outputs instead of 5·k. On a batch whose objects
+    are all of class 1, the per-class head's class-2 block gets no gradient; the agnostic
+    head's one block does, and it is the grasp of every detection."""
+    rgb, depth, targets = batch
+    targets[1]["labels"] = torch.tensor([1])
+    grads = {}
+    for output in ("per_class", "agnostic"):
+        torch.manual_seed(5)
+        model = small_model(grasp_output=output)
+        model(rgb, depth, targets)["loss_grasp"].backward()
+        grads[output] = model.roi_heads.grasp_head.fc[-1].weight.grad.abs().sum(dim=1)
+    assert grads["per_class"].shape == (10,) and grads["agnostic"].shape == (5,)
+    assert (grads["per_class"][:5] > 0).all() and (grads["per_class"][5:] == 0).all()
+    assert (grads["agnostic"] > 0).all()
+    loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()
+    assert loaded.config["grasp_output"] == "agnostic"
+    with torch.no_grad():
+        out = loaded(rgb, depth)
+    assert all(d["grasps"].shape == (d["boxes"].shape[0], 5) for d in out)
+    assert sum(d["boxes"].shape[0] for d in out) > 0
+    with pytest.raises(ValueError, match="grasp_output"):
+        small_model(grasp_output="shared")
+
+
 def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
     rgb, depth, targets = batch
     model = small_model()

@@ -238,8 +238,10 @@ def test_loss_weights_and_box_head_come_from_the_model_config(toy_root, tmp_path
     assert (thesis.box_weight, thesis.grasp_weight) == (1.0, 1.0)  # λ = λ' = 1 (4.4.3)
     assert isinstance(thesis.box_head, RoIBoxHead)
     cfg = _toy_cfg(tmp_path, toy_root, "model.loss.grasp_weight=0", "model.loss.box_weight=2",
-                   "model.box_head=resnet", "model.loss.grasp_target=best")
+                   "model.box_head=resnet", "model.loss.grasp_target=best",
+                   "model.grasp_output=agnostic")
     heads = build_model(cfg.model, names).roi_heads
     assert (heads.box_weight, heads.grasp_weight) == (2.0, 0.0)
     assert (thesis.grasp_target, heads.grasp_target) == ("nearest", "best")
+    assert (thesis.grasp_head.num_classes, heads.grasp_head.num_classes) == (2, 1)  # 5·k | 5
     assert isinstance(heads.box_head, RoIResNetHead)

@@ -45,6 +45,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     printed = capsys.readouterr().out
     assert "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps |" in printed
     assert "Training budget of every model" in printed
+    assert "| Algorithm | correct | angle off (overlap ok) |" in printed
     keys = [r["key"] for r in rows]
     assert keys[0] == "grconvnet_rgbd" and keys[-1] == "oognet"
     fcgn_present = importlib.util.find_spec("oognet.baselines.fcgn") is not None
@@ -56,6 +57,9 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     for r in csv_rows:
         assert 0.0 <= float(r["mapg"]) <= 100.0 and float(r["fps"]) > 0
         assert (float(r["thesis_mapg"]), float(r["thesis_fps"])) == thesis[r["key"]]
+        shares = [float(r[f"top1_{o}"]) for o in table.OUTCOMES]  # every object counted once
+        assert sum(shares) == pytest.approx(100.0, abs=0.3)
+        assert float(r["top1_correct"]) == float(r["top1_grasp"])
     assert thesis["oognet"] == (80.4, 11.1) and thesis["grconvnet_rgbd"] == (72.1, 46.9)
     settings = json.loads((out / "settings.json").read_text())
     assert settings["seed"] == 0 and settings["epochs"] == 2 and settings["batch_size"] == 2

@@ -32,7 +32,7 @@ from pycocotools.coco import COCO
 from pycocotools.cocoeval import COCOeval
 from torchvision.ops import box_iou
 
-from oognet.metrics.rectangle import correct_matrix
+from oognet.metrics.rectangle import GRASP_OUTCOMES, correct_matrix, grasp_outcome
 
 BOX_IOU_THRESHOLD = 0.5  # 4.7.3, condition 1
 
@@ -67,6 +67,7 @@ class GraspEvaluation:
     detection_ap50: float  # pycocotools AP@.5
     top1_grasp_success: float  # fraction of ground-truth objects whose best detection grasps
     n_ground_truth: dict[int, int] = field(default_factory=dict)
+    top1_outcomes: dict[str, int] = field(default_factory=dict)  # see top1_grasp_outcomes
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -131,19 +132,36 @@ def mapg(gts: Sequence[GroundTruth],
     return (float(np.mean(list(ap.values()))) if ap else float("nan")), ap
 
 
+def top1_grasp_outcomes(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
+                        ) -> dict[str, int]:
+    """Per ground-truth object, its top-1 detection (the highest-scoring one of its class with
+    box IoU > 0.5) and how that detection's grasp fares under the rectangle metric
+    (:func:`oognet.metrics.rectangle.grasp_outcome`): counts of ``"undetected"`` (no such
+    detection) and of each of :data:`~oognet.metrics.rectangle.GRASP_OUTCOMES`. They tell a
+    grasp that is misplaced or missized from one that is turned wrong."""
+    counts = dict.fromkeys(("undetected", *GRASP_OUTCOMES), 0)
+    for g, p in zip(gts, preds, strict=True):
+        iou = _iou(p.boxes, g.boxes)
+        for j, c in enumerate(np.asarray(g.labels)):
+            hit = (np.asarray(p.labels) == c) & (iou[:, j] > BOX_IOU_THRESHOLD)
+            if not hit.any():
+                counts["undetected"] += 1
+                continue
+            best = int(np.argmax(np.where(hit, p.scores, -np.inf)))
+            counts[grasp_outcome(np.asarray(p.grasps)[best], np.asarray(g.grasps[j]))] += 1
+    return counts
+
+
 def top1_grasp_success(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> float:
     """Fraction of ground-truth objects whose highest-scoring same-class detection with box
     IoU > 0.5 has a correct grasp; an object without such a detection counts as a failure."""
-    ok = total = 0
-    for g, p in zip(gts, preds, strict=True):
-        iou, good = _iou(p.boxes, g.boxes), _grasp_ok(p.grasps, g.grasps)
-        for j, c in enumerate(np.asarray(g.labels)):
-            total += 1
-            hit = (np.asarray(p.labels) == c) & (iou[:, j] > BOX_IOU_THRESHOLD)
-            if hit.any():
-                best = int(np.argmax(np.where(hit, p.scores, -np.inf)))
-                ok += bool(good[best, j])
-    return ok / total if total else float("nan")
+    return _success_rate(top1_grasp_outcomes(gts, preds))
+
+
+def _success_rate(outcomes: dict[str, int]) -> float:
+    """Fraction ``"correct"`` of the objects counted by :func:`top1_grasp_outcomes`."""
+    total = sum(outcomes.values())
+    return outcomes["correct"] / total if total else float("nan")
 
 
 def coco_detection_map(gts: Sequence[GroundTruth],
@@ -182,6 +200,7 @@ def evaluate(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> GraspE
     for g in gts:
         for c in np.asarray(g.labels):
             counts[int(c)] = counts.get(int(c), 0) + 1
+    outcomes = top1_grasp_outcomes(gts, preds)
     return GraspEvaluation(mapg=m, ap_per_class=ap, detection_map=det, detection_ap50=det50,
-                           top1_grasp_success=top1_grasp_success(gts, preds),
-                           n_ground_truth=counts)
+                           top1_grasp_success=_success_rate(outcomes), n_ground_truth=counts,
+                           top1_outcomes=outcomes)

@@ -97,6 +97,27 @@ def correct_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     return close & (jaccard_matrix(p, g) > JACCARD_THRESHOLD)
 
 
+GRASP_OUTCOMES = ("correct", "angle", "overlap", "both")
+
+
+def grasp_outcome(pred: np.ndarray, gt: np.ndarray) -> str:
+    """Which condition of 4.7.3 one predicted grasp ``(5,)`` fails against its object's
+    rectangles ``(M, 5)``: ``"correct"`` (both hold for some rectangle), ``"angle"`` (some
+    rectangle overlaps enough, Jaccard > 0.25, but none of those within 30°), ``"overlap"``
+    (some rectangle is within 30°, none overlaps enough) or ``"both"`` (no rectangle meets
+    either; also for an object without rectangles)."""
+    if len(gt) == 0:
+        return "both"
+    p, g = _as_grasps(pred), _as_grasps(gt)
+    close = angle_difference_rad(p[0, 4], g[:, 4]) < ANGLE_TOLERANCE_RAD
+    overlaps = jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
+    if (close & overlaps).any():
+        return "correct"
+    if overlaps.any():
+        return "angle"
+    return "overlap" if close.any() else "both"
+
+
 def is_grasp_correct(pred: np.ndarray, gt: np.ndarray) -> bool:
     """4.7.3: a predicted grasp is correct if some ground-truth rectangle of its object matches."""
     if len(gt) == 0:

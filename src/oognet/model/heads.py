@@ -92,7 +92,9 @@ class GraspHead(nn.Module):
     """The grasp branch (4.4.2): ResNet deep end -> average pool -> 3 FC layers, ReLU and
     dropout after all but the last -> ``D·K`` codes, one grasp per object class.
 
-    ``(R, C, 14, 14)`` -> trunk ``(R, T, 7, 7)`` -> ``(R, D·K)``.
+    ``(R, C, 14, 14)`` -> trunk ``(R, T, 7, 7)`` -> ``(R, D·K)``. ``num_classes`` is the number
+    of grasp blocks: the K object classes (4.4.2), or 1 for one class-agnostic grasp
+    (``grasp_output="agnostic"``, ablation: every foreground ROI trains the same output).
     """
 
     def __init__(self, trunk: nn.Module, trunk_channels: int, num_classes: int, code_size: int,

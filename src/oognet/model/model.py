@@ -47,6 +47,7 @@ IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 NORM_LAYERS = {"frozen_bn": FrozenBatchNorm2d, "bn": nn.BatchNorm2d}
 BOX_HEADS = ("mlp", "resnet")  # see oognet.model.heads
+GRASP_OUTPUTS = ("per_class", "agnostic")  # 4.4.2: 5·k outputs | one grasp (ablation)
 TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
 
 # Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
@@ -175,7 +176,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
            angle_encoding: str = "angle", norm: str | None = None,
            class_names: list[str] | None = None, box_weight: float = 1.0,
            grasp_weight: float = 1.0, box_head: str = "mlp", grasp_target: str = "nearest",
-           **overrides: Any) -> OOGNet:
+           grasp_output: str = "per_class", **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
     ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
@@ -189,6 +190,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     or ``"resnet"`` (a copy of the grasp trunk; ablation), see :mod:`oognet.model.heads`.
     ``grasp_target``: which of an object's rectangles a ROI regresses, ``"nearest"`` (default)
     or ``"best"`` (ablation), see :mod:`oognet.model.targets`.
+    ``grasp_output``: ``"per_class"`` (5·k outputs, one grasp per class, 4.4.2; default) or
+    ``"agnostic"`` (5 outputs shared by all classes; ablation, see :class:`GraspHead`).
     ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
@@ -207,6 +210,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
             raise ValueError(f"{name} (λ/λ' of eq. 4.8) must be a number >= 0, got {weight!r}")
     if box_head not in BOX_HEADS:
         raise ValueError(f"box_head must be one of {BOX_HEADS}, got {box_head!r}")
+    if grasp_output not in GRASP_OUTPUTS:
+        raise ValueError(f"grasp_output must be one of {GRASP_OUTPUTS}, got {grasp_output!r}")
     if class_names is not None and len(class_names) != num_classes:
         raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
     opts = {**PROFILE_DEFAULTS[backbone], **overrides}
@@ -222,7 +227,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
                                opts["box_representation"]) if box_head == "mlp"
                     else RoIResNetHead(copy.deepcopy(trunk), trunk_channels))
     box_predictor = FastRCNNPredictor(roi_box_head.out_channels, num_classes + 1)
-    grasp_head = GraspHead(trunk, trunk_channels, num_classes, coder.code_size,
+    grasp_blocks = num_classes if grasp_output == "per_class" else 1
+    grasp_head = GraspHead(trunk, trunk_channels, grasp_blocks, coder.code_size,
                            tuple(opts["grasp_hidden"]))
     mlp_head = (roi_box_head,) if box_head == "mlp" else ()  # a resnet head keeps its start
     for new in (rpn.head, *mlp_head, box_predictor, grasp_head.fc):
@@ -238,5 +244,6 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     config = {"num_classes": num_classes, "backbone": backbone, "angle_encoding": angle_encoding,
               "norm": norm, "class_names": None if class_names is None else list(class_names),
               "box_weight": float(box_weight), "grasp_weight": float(grasp_weight),
-              "box_head": box_head, "grasp_target": grasp_target, **opts}
+              "box_head": box_head, "grasp_target": grasp_target, "grasp_output": grasp_output,
+              **opts}
     return OOGNet(streams, rpn, roi_heads, transform, config)

@@ -14,10 +14,13 @@ def select_class_grasps(grasp_regression: Tensor, labels: Tensor, code_size: int
     """The codes of each ROI's class from the class-specific output (4.4.2: "at inference the
     grasp of the predicted class is used"): ``(R, D·K)`` and labels ``(R,)`` in ``1..K`` ->
     ``(R, D)``. The grasp branch has no background output, so class u is column block u - 1.
+    A class-agnostic output ``(R, D)`` (``grasp_output="agnostic"``, ablation) serves every class.
     """
     r, dk = grasp_regression.shape
     if dk % code_size:
         raise ValueError(f"grasp output width {dk} is not a multiple of code_size {code_size}")
+    if dk == code_size:
+        return grasp_regression
     if labels.numel() and (int(labels.min()) < 1 or int(labels.max()) > dk // code_size):
         raise ValueError(f"labels must be object classes 1..{dk // code_size}, got "
                          f"{labels.min().item()}..{labels.max().item()}")
