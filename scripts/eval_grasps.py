@@ -46,6 +46,8 @@ def main() -> None:
     print(f"{'detection mAP':<22}{100 * ev.detection_map:>8.1f}   (COCO AP@[.5:.95])")
     print(f"{'detection AP50':<22}{100 * ev.detection_ap50:>8.1f}")
     print(f"{'top-1 grasp success':<22}{100 * ev.top1_grasp_success:>8.1f}   (% of objects)")
+    print("top-1 outcomes (objects): "
+          + ", ".join(f"{name} {n}" for name, n in ev.top1_outcomes.items()))
     if args.figure:
         index = {im_id: k for k, im_id in enumerate(ds.image_ids)}
         panels = []

@@ -47,6 +47,8 @@ def test_eval_command_prints_the_table(tmp_path):
     assert any(ln.split() == ["pen", "2", "25.0"] for ln in lines)
     assert any(ln.split() == ["mAPg", "62.5"] for ln in lines)
     assert any(ln.startswith("top-1 grasp success") and "75.0" in ln for ln in lines)
+    outcomes = next(ln for ln in lines if ln.startswith("top-1 outcomes"))
+    assert "undetected 0, correct 3," in outcomes  # the pen's wrong grasp is the fourth
     assert (tmp_path / "f.png").stat().st_size > 5_000
 
 
