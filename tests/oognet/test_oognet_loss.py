@@ -54,6 +54,17 @@ def test_joint_loss_golden_values():
     assert losses["loss_grasp"].item() == pytest.approx(2.565 / 3, abs=1e-6)
 
 
+def test_class_agnostic_grasp_output_gives_the_same_loss():
+    """One grasp block for every class (``grasp_output="agnostic"``): each ROI's row is the
+    block its class took in the golden case, so every term is the same."""
+    inputs = _golden_inputs()
+    g = inputs["grasp_regression"]
+    inputs["grasp_regression"] = torch.stack([g[0, 0:5], g[1, 0:5], g[2, 5:10]])
+    agnostic = oognet_roi_loss(**inputs, angle_period=2 * math.pi)
+    golden = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi)
+    assert all(torch.equal(agnostic[k], golden[k]) for k in golden)
+
+
 def test_loss_weights_scale_their_terms_only():
     base = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi)
     weighted = oognet_roi_loss(**_golden_inputs(), angle_period=2 * math.pi,

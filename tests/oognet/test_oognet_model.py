@@ -143,7 +143,8 @@ def test_agnostic_grasp_output_trains_one_grasp_from_every_class(batch, tmp_path
     """``grasp_output="agnostic"``: 5 grasp outputs instead of 5·k. On a batch whose objects
     are all of class 1, the per-class head's class-2 block gets no gradient; the agnostic
     head's one block does, and it is the grasp of every detection."""
-    rgb, depth, targets = batch
+    rgb, depth, targets = batch  # classes 1 and 2
+    assert small_model(grasp_output="agnostic")(rgb, depth, targets)["loss_grasp"] > 0
     targets[1]["labels"] = torch.tensor([1])
     grads = {}
     for output in ("per_class", "agnostic"):

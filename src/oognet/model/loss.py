@@ -14,6 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from oognet.model.postprocess import select_class_grasps
+
 
 def smooth_l1(x: Tensor) -> Tensor:
     """Element-wise smooth L1 with the switch at |x| = 1 (eq. 4.10)."""
@@ -51,8 +53,9 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
     """eq. 4.8: L_cls + λ[u ≥ 1] L_box + λ'[u ≥ 1] L_grasp, averaged over the R ROIs.
 
     ``class_logits`` ``(R, K+1)``; ``box_regression`` ``(R, 4(K+1))`` class-specific codes;
-    ``grasp_regression`` ``(F, D·K)`` class-specific codes of the ROIs ``grasp_rois`` ``(F,)``
-    (indices into the R ROIs; the grasp branch has no background output); ``labels`` ``(R,)``
+    ``grasp_regression`` ``(F, D·K)`` class-specific codes (or ``(F, D)`` class-agnostic ones)
+    of the ROIs ``grasp_rois`` ``(F,)`` (indices into the R ROIs; the grasp branch has no
+    background output); ``labels`` ``(R,)``
     the ground-truth class u; ``box_targets`` ``(R, 4)``; ``grasp_targets`` ``(F, D)``.
     ``box_weight`` and ``grasp_weight`` are λ and λ' (1 in the thesis).
 
@@ -68,9 +71,7 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
     loss_box = box_loss(box, box_targets[fg_idx]).sum() / n
     g_labels = labels[grasp_rois]
     g_fg = torch.nonzero(g_labels >= 1).squeeze(1)  # eq. 4.11 for the grasp term
-    d = grasp_targets.shape[1]
-    f, kd = grasp_regression.shape
-    pred = grasp_regression.reshape(f, kd // d, d)[g_fg, g_labels[g_fg] - 1]
+    pred = select_class_grasps(grasp_regression[g_fg], g_labels[g_fg], grasp_targets.shape[1])
     loss_grasp = grasp_loss(pred, grasp_targets[g_fg], angle_period).sum() / n  # G_u, eq. 4.9
     return {"loss_classifier": loss_cls, "loss_box_reg": box_weight * loss_box,
             "loss_grasp": grasp_weight * loss_grasp}
