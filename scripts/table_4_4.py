@@ -90,8 +90,8 @@ from oognet.training import (
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURE_SCORE = 0.5  # detections drawn in predictions.png
-OUTCOMES = (*GRASP_OUTCOMES, "undetected")  # columns top1_<outcome> (oognet.metrics.mapg)
 FIGURE_FALLBACK = 3  # drawn instead when none reaches FIGURE_SCORE
+OUTCOMES = (*GRASP_OUTCOMES, "undetected")  # columns top1_<outcome> (oognet.metrics.mapg)
 
 
 @dataclass(frozen=True)

@@ -55,8 +55,8 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
     ``class_logits`` ``(R, K+1)``; ``box_regression`` ``(R, 4(K+1))`` class-specific codes;
     ``grasp_regression`` ``(F, D·K)`` class-specific codes (or ``(F, D)`` class-agnostic ones)
     of the ROIs ``grasp_rois`` ``(F,)`` (indices into the R ROIs; the grasp branch has no
-    background output); ``labels`` ``(R,)``
-    the ground-truth class u; ``box_targets`` ``(R, 4)``; ``grasp_targets`` ``(F, D)``.
+    background output); ``labels`` ``(R,)`` the ground-truth class u; ``box_targets``
+    ``(R, 4)``; ``grasp_targets`` ``(F, D)``.
     ``box_weight`` and ``grasp_weight`` are λ and λ' (1 in the thesis).
 
     Returns ``loss_classifier``, ``loss_box_reg`` and ``loss_grasp`` (scalars).
