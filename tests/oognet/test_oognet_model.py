@@ -142,7 +142,7 @@ def test_best_grasp_target_is_the_minimum_over_the_objects_rectangles(batch, tmp
 def test_agnostic_grasp_output_trains_one_grasp_from_every_class(batch, tmp_path: Path):
     """``grasp_output="agnostic"``: 5 grasp outputs instead of 5·k. On a batch whose objects
     are all of class 1, the per-class head's class-2 block gets no gradient; the agnostic
-    head's one block does, and it is the grasp of every detection."""
+    head's one block does. The choice survives save/load and every detection gets a grasp."""
     rgb, depth, targets = batch  # classes 1 and 2
     assert small_model(grasp_output="agnostic")(rgb, depth, targets)["loss_grasp"] > 0
     targets[1]["labels"] = torch.tensor([1])

@@ -90,11 +90,18 @@ def jaccard_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     return inter / union
 
 
-def correct_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
-    """Boolean ``(N, M)``: does prediction i pass the rectangle metric against ground truth j."""
+def _conditions(pred: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two conditions of 4.7.3 for every pair, boolean ``(N, M)`` each: orientation within
+    30°, and Jaccard (eq. 4.18) above 0.25."""
     p, g = _as_grasps(pred), _as_grasps(gt)
     close = angle_difference_rad(p[:, 4][:, None], g[:, 4][None, :]) < ANGLE_TOLERANCE_RAD
-    return close & (jaccard_matrix(p, g) > JACCARD_THRESHOLD)
+    return close, jaccard_matrix(p, g) > JACCARD_THRESHOLD
+
+
+def correct_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Boolean ``(N, M)``: does prediction i pass the rectangle metric against ground truth j."""
+    close, overlaps = _conditions(pred, gt)
+    return close & overlaps
 
 
 GRASP_OUTCOMES = ("correct", "angle", "overlap", "both")
@@ -108,9 +115,7 @@ def grasp_outcome(pred: np.ndarray, gt: np.ndarray) -> str:
     either; also for an object without rectangles)."""
     if len(gt) == 0:
         return "both"
-    p, g = _as_grasps(pred), _as_grasps(gt)
-    close = angle_difference_rad(p[0, 4], g[:, 4]) < ANGLE_TOLERANCE_RAD
-    overlaps = jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
+    close, overlaps = (c[0] for c in _conditions(pred, gt))
     if (close & overlaps).any():
         return "correct"
     if overlaps.any():
