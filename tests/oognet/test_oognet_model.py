@@ -343,3 +343,36 @@ def test_fit_anchor_sizes_are_quantiles_of_box_scale_in_input_pixels():
         fit_anchor_sizes([torch.zeros(0, 4)], [(64, 64)], 64, 64)
     with pytest.raises(ValueError, match="box sets"):
         fit_anchor_sizes(boxes, [(64, 64)], 64, 64)
+
+
+@pytest.mark.parametrize("backbone", ["resnet18", "resnet101"])
+def test_stream_stride_4_halves_the_stride_and_keeps_every_weight(backbone):
+    """``stream_stride=4`` (ablation): the merged map has 4x the cells of the thesis' stride-8
+    map and the RPN 4x the anchors, from the same parameters (so ImageNet weights still
+    load): only the strides of ``layer2[0]`` change."""
+    size = {"resnet18": 64, "resnet101": 32}[backbone]
+    models = {s: oognet(2, backbone=backbone, pretrained=False, min_size=size, max_size=size,
+                        stream_stride=s) for s in (8, 4)}
+    images = torch.rand(1, 6, size, size)
+    for s, model in models.items():
+        assert model.backbone(images)["0"].shape[-2:] == (size // s, size // s)
+    fine, thesis = models[4].state_dict(), models[8].state_dict()
+    assert {k: v.shape for k, v in fine.items()} == {k: v.shape for k, v in thesis.items()}
+    assert models[4].rpn.anchor_generator.num_anchors_per_location() == [9]
+    with pytest.raises(ValueError, match="stream_stride"):
+        small_model(stream_stride=2)
+
+
+def test_stream_stride_4_trains_detects_and_survives_save_load(batch, tmp_path: Path):
+    rgb, depth, targets = batch
+    model = small_model(stream_stride=4, grasp_output="agnostic")
+    losses = model(rgb, depth, targets)
+    assert all(torch.isfinite(v) for v in losses.values()) and losses["loss_grasp"] > 0
+    sum(losses.values()).backward()
+    assert model.backbone.rgb_stream[-1][0].conv1.weight.grad.abs().sum() > 0
+    loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()
+    assert loaded.config["stream_stride"] == 4
+    assert loaded.backbone(torch.rand(1, 6, SIZE, SIZE))["0"].shape[-1] == SIZE // 4
+    with torch.no_grad():
+        out = loaded(rgb, depth)
+    assert all(d["grasps"].shape == (d["boxes"].shape[0], 5) for d in out)

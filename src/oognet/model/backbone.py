@@ -12,6 +12,12 @@ Shapes: ``N`` images; ``C`` channels of one stream (512 for ResNet-101, 128 for 
   ``layer3[0]`` is the strided 128 -> 256 block, so the trunk is ``layer3[1:]`` (one basic block
   taking 256 channels = the merged map, unchanged resolution) + ``layer4``, giving 7×7×512.
   No adapter layer is needed in either profile: the merged width equals ``layer3``'s width.
+* ``stream_stride=4`` (ablation, not the thesis) drops the stride of the first ``layer2``
+  block, so the streams end at stride 4: ``(N, C, H/4, W/4)``, 4x the cells of the thesis'
+  map for the RPN and for ROI pooling (a 12 px object spans 3 cells instead of 1.5). Only
+  strides change, no weight: ImageNet filters of ``layer2`` onwards then see features at twice
+  their training resolution (torchvision's ``replace_stride_with_dilation`` would compensate,
+  but it exists for bottleneck ResNets only, not for ResNet-18's basic blocks).
 """
 
 from __future__ import annotations
@@ -111,8 +117,20 @@ def load_resnet(name: str, weights_path: str | os.PathLike[str] | None, pretrain
     return net
 
 
-def resnet_stream(net: ResNet) -> nn.Sequential:
-    """``conv1`` .. ``layer2`` of ``net``: ``(N, 3, H, W)`` -> ``(N, C, H/8, W/8)``."""
+STREAM_STRIDES = (8, 4)  # 8: the thesis' conv1..layer2 (4.4.1); 4: ablation, see module
+
+
+def resnet_stream(net: ResNet, stride: int = 8) -> nn.Sequential:
+    """``conv1`` .. ``layer2`` of ``net``: ``(N, 3, H, W)`` -> ``(N, C, H/stride, W/stride)``.
+
+    ``stride=4`` sets the stride-2 convolutions of ``layer2[0]`` (its main path and its
+    downsampling shortcut) to stride 1; ``net`` is changed in place."""
+    if stride not in STREAM_STRIDES:
+        raise ValueError(f"stream_stride must be one of {STREAM_STRIDES}, got {stride!r}")
+    if stride == 4:
+        for conv in net.layer2[0].modules():
+            if isinstance(conv, nn.Conv2d) and conv.stride == (2, 2):
+                conv.stride = (1, 1)
     return nn.Sequential(net.conv1, net.bn1, net.relu, net.maxpool, net.layer1, net.layer2)
 
 
@@ -125,8 +143,9 @@ def grasp_trunk(net: ResNet, trunk_start: int) -> nn.Sequential:
 class TwoStreamBackbone(nn.Module):
     """Two parallel streams on RGB and 3-channel depth, merged by concatenation (4.4.1).
 
-    Input ``(N, 6, H, W)``: RGB in channels 0-2, depth in 3-5. Output ``{"0": (N, 2C, H/8,
-    W/8)}``, the single feature map torchvision's RPN and ROI pooling expect.
+    Input ``(N, 6, H, W)``: RGB in channels 0-2, depth in 3-5. Output ``{"0": (N, 2C, H/s,
+    W/s)}`` (``s`` = 8, or 4 with ``stream_stride=4``), the single feature map torchvision's RPN
+    and ROI pooling expect; both read the stride from the map's size.
     """
 
     def __init__(self, rgb_stream: nn.Module, depth_stream: nn.Module, out_channels: int) -> None:
@@ -147,13 +166,14 @@ class TwoStreamBackbone(nn.Module):
 
 def build_backbone(name: str = "resnet101", weights_path: str | os.PathLike[str] | None = None,
                    pretrained: bool = True, norm_layer: NormLayer | None = None,
-                   ) -> tuple[TwoStreamBackbone, nn.Sequential, int]:
+                   stream_stride: int = 8) -> tuple[TwoStreamBackbone, nn.Sequential, int]:
     """The two streams and the grasp trunk, all three from the same (ImageNet) ResNet (4.6.2).
+    ``stream_stride``: 8 (thesis) or 4 (ablation, see module); the trunk is the same for both.
 
     Returns ``(backbone, grasp_trunk, trunk_channels)``.
     """
     profile = _profile(name)
     net = load_resnet(name, weights_path, pretrained, norm_layer)
-    stream = resnet_stream(net)
+    stream = resnet_stream(net, stream_stride)
     backbone = TwoStreamBackbone(stream, copy.deepcopy(stream), 2 * profile.stream_channels)
     return backbone, grasp_trunk(net, profile.trunk_start), profile.trunk_channels

@@ -52,15 +52,16 @@ TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
 
 # Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
 # from Faster R-CNN's 128-512 at ~600 px. resnet18: 128 px input, heads narrowed with the map.
+# stream_stride 8 is the thesis' map; 4 is an ablation (oognet.model.backbone).
 PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
     "resnet101": {"min_size": 224, "max_size": 320, "anchor_sizes": (32.0, 64.0, 128.0),
                   "box_reduced_channels": 256, "box_representation": 1024,
                   "grasp_hidden": (1024, 1024), "rpn_post_nms_top_n": (2000, 300),
-                  "rois_per_image": 128},
+                  "rois_per_image": 128, "stream_stride": 8},
     "resnet18": {"min_size": 128, "max_size": 192, "anchor_sizes": (16.0, 32.0, 64.0),
                  "box_reduced_channels": 64, "box_representation": 256,
                  "grasp_hidden": (256, 256), "rpn_post_nms_top_n": (300, 100),
-                 "rois_per_image": 64},
+                 "rois_per_image": 64, "stream_stride": 8},
 }
 
 
@@ -192,7 +193,9 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     or ``"best"`` (ablation), see :mod:`oognet.model.targets`.
     ``grasp_output``: ``"per_class"`` (5·k outputs, one grasp per class, 4.4.2; default) or
     ``"agnostic"`` (5 outputs shared by all classes; ablation, see :class:`GraspHead`).
-    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``).
+    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``, or
+    ``stream_stride=4``: streams ending at stride 4, an ablation, see
+    :mod:`oognet.model.backbone`).
     """
     if not isinstance(num_classes, int) or num_classes < 1:
         raise ValueError(f"num_classes must be a positive int, got {num_classes!r}")
@@ -217,7 +220,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     opts = {**PROFILE_DEFAULTS[backbone], **overrides}
 
     streams, trunk, trunk_channels = build_backbone(backbone, weights_path, pretrained,
-                                                    NORM_LAYERS[norm])
+                                                    NORM_LAYERS[norm], opts["stream_stride"])
     rpn = oognet_rpn(streams.out_channels, anchor_sizes=tuple(opts["anchor_sizes"]),
                      post_nms_top_n=dict(zip(("training", "testing"),
                                              opts["rpn_post_nms_top_n"], strict=True)))
