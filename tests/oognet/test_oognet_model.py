@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 from torchvision.models import resnet18
+from torchvision.models.detection.image_list import ImageList
 
 from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
 from oognet.model.backbone import TwoStreamBackbone
@@ -355,10 +356,12 @@ def test_stream_stride_4_halves_the_stride_and_keeps_every_weight(backbone):
                         stream_stride=s) for s in (8, 4)}
     images = torch.rand(1, 6, size, size)
     for s, model in models.items():
-        assert model.backbone(images)["0"].shape[-2:] == (size // s, size // s)
+        features = model.backbone(images)
+        assert features["0"].shape[-2:] == (size // s, size // s)
+        anchors = model.rpn.anchor_generator(ImageList(images, [(size, size)]), [features["0"]])
+        assert anchors[0].shape == (9 * (size // s) ** 2, 4)  # 9 anchors per cell (4.4.1)
     fine, thesis = models[4].state_dict(), models[8].state_dict()
     assert {k: v.shape for k, v in fine.items()} == {k: v.shape for k, v in thesis.items()}
-    assert models[4].rpn.anchor_generator.num_anchors_per_location() == [9]
     with pytest.raises(ValueError, match="stream_stride"):
         small_model(stream_stride=2)
 
