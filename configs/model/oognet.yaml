@@ -5,7 +5,9 @@ backbone: resnet101    # 4.4.1; resnet18 is the CPU profile (same split of a sma
 pretrained: true       # 4.6.2: ImageNet weights; false = explicit random start (path ignored)
 weights_path: ${paths.data_dir}/weights/resnet101-63fe2227.pth  # torchvision state dict
 anchor_sizes: profile  # 4.4.1: 3 scales x 3 ratios. profile (scaled Faster R-CNN) | fit | [a,b,c] px
-angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ))
+angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ)) | bins
+                       # (ablation: orientation bins + an offset each, as FCGN's anchors)
+angle_bins: 6          # bins of the half turn for angle_encoding=bins (FCGN's k = 6)
 box_head: mlp          # class/box head: mlp (reduced ROI + 2-layer MLP) | resnet (ablation: a
                        # copy of the grasp trunk per ROI); oognet.model.heads
 grasp_output: per_class # 4.4.2: 5·k outputs, one grasp per class | agnostic (ablation: one

@@ -324,6 +324,7 @@ def build_model(cfg_model: DictConfig, class_names: list[str],
                   box_weight=float(cfg_model.loss.box_weight),  # λ, λ' of eq. 4.8
                   grasp_weight=float(cfg_model.loss.grasp_weight), box_head=cfg_model.box_head,
                   grasp_target=cfg_model.loss.grasp_target, grasp_output=cfg_model.grasp_output,
+                  angle_bins=int(cfg_model.angle_bins),
                   **OmegaConf.to_container(cfg_model.profile))
 
 

@@ -97,13 +97,16 @@ def test_program_reproduces_the_eager_model(model, files):
 
 
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:FutureWarning")
-@pytest.mark.parametrize("ablation", [{"box_head": "resnet"}, {"grasp_output": "agnostic"}])
+@pytest.mark.parametrize("ablation", [{"box_head": "resnet"}, {"grasp_output": "agnostic"},
+                                      {"angle_encoding": "bins"}])
 def test_ablations_export_too(model, tmp_path, ablation):
     torch.manual_seed(0)
     net = oognet(2, backbone="resnet18", pretrained=False, class_names=NAMES, **ablation,
                  **SMALL)
     for name in ("box_mean", "box_std", "grasp_mean", "grasp_std"):  # the fixture's statistics
-        getattr(net.roi_heads, name).copy_(getattr(model.roi_heads, name))
+        ours = getattr(net.roi_heads, name)
+        n = ours.shape[0] if name.startswith("box") else net.roi_heads.grasp_coder.normalised_size
+        ours[:n].copy_(getattr(model.roi_heads, name)[:n])
     net.eval()
     program = torch.jit.load(str(export_oognet(net, tmp_path / "m.ts", example_size=(H, W))))
     c, d = detector_inputs(*frame(0))

@@ -14,6 +14,7 @@ from oognet.model.loss import grasp_loss, oognet_roi_loss, periodic_difference, 
 from oognet.model.postprocess import resize_grasps, select_class_grasps
 from oognet.model.targets import (
     GraspCoder,
+    angle_bin_centres,
     best_grasp_codes,
     fit_target_stats,
     nearest_grasps,
@@ -106,7 +107,7 @@ def test_periodic_difference_and_grasp_loss_ignore_half_turns():
     assert grasp_loss(flipped, target).item() > 1.0  # without the period it would cost
 
 
-@pytest.mark.parametrize("encoding", ["angle", "cos_sin"])
+@pytest.mark.parametrize("encoding", ["angle", "cos_sin", "bins"])
 def test_coder_round_trip_and_half_turn_symmetry(encoding: str):
     coder = GraspCoder(encoding)
     rois = torch.tensor([[10.0, 20.0, 50.0, 40.0], [0.0, 0.0, 30.0, 90.0]])
@@ -116,8 +117,65 @@ def test_coder_round_trip_and_half_turn_symmetry(encoding: str):
     assert torch.allclose(coder.decode(codes, rois), grasps, atol=1e-5)
     turned = grasps + torch.tensor([0.0, 0.0, 0.0, 0.0, math.pi])
     assert torch.allclose(coder.encode(turned, rois), codes, atol=1e-5)
-    loss = grasp_loss(coder.encode(turned, rois), codes, coder.angle_period)
-    assert torch.allclose(loss, torch.zeros(2), atol=1e-6)
+    loss = grasp_loss(coder.encode(turned, rois), codes, coder.angle_period, coder.angle_bins)
+    assert torch.allclose(loss, grasp_loss(codes, codes, coder.angle_period, coder.angle_bins))
+
+
+def test_bins_code_by_hand():
+    """6 bins of 30° centred at ±15°, ±45°, ±75°: θ = 0.7 rad (40.1°) is in bin 4 (45°)."""
+    coder = GraspCoder("bins", angle_bins=6)
+    assert coder.code_size == 16 and coder.normalised_size == 4 and coder.angle_period is None
+    assert torch.allclose(torch.rad2deg(angle_bin_centres(6)),
+                          torch.tensor([-75.0, -45.0, -15.0, 15.0, 45.0, 75.0]))
+    roi = torch.tensor([[0.0, 0.0, 20.0, 20.0]])
+    code = coder.encode(torch.tensor([[10.0, 10.0, 20.0, 20.0, 0.7]]), roi)[0]
+    width = math.pi / 6
+    assert torch.allclose(code[:4], torch.zeros(4), atol=1e-6)  # centred, w = h = sqrt(area)
+    assert code[10:].tolist() == [0, 0, 0, 0, 1, 0]
+    assert code[4 + 4].item() == pytest.approx((0.7 - math.pi / 4) / width, abs=1e-6)
+    assert code[4 + 0].item() == pytest.approx((0.7 - math.pi + 5 * math.pi / 12) / width,
+                                               abs=1e-5)  # 40.1° is -139.9° from -75°: wrapped
+    # Either side of ±90°: bins 0 and 5, and both decode to the same rectangle modulo π.
+    rois = roi.repeat(2, 1)
+    edge = coder.encode(torch.tensor([[10.0, 10.0, 9.0, 3.0, -math.pi / 2],
+                                      [10.0, 10.0, 9.0, 3.0, math.pi / 2 - 1e-4]]), rois)
+    assert edge[:, 10:].argmax(dim=1).tolist() == [0, 5]
+    back = coder.decode(edge, rois)[:, 4]
+    assert abs(periodic_difference(back[0] - back[1], math.pi).item()) == pytest.approx(1e-4,
+                                                                                      abs=1e-5)
+    # Decoding takes the best-scored bin and its own offset, whatever the other bins hold.
+    pred = torch.zeros(1, 16)
+    pred[0, 4:10] = torch.tensor([0.4, 0.25, -0.3, 0.1, 0.2, 0.0])
+    pred[0, 10:] = torch.tensor([0.0, 3.0, 1.0, 0.0, 0.0, 2.0])
+    theta = coder.decode(pred, roi)[0, 4].item()
+    assert theta == pytest.approx(-math.pi / 2 + 1.75 * width, abs=1e-6)
+    with pytest.raises(ValueError, match="angle_bins"):
+        GraspCoder("bins", angle_bins=1)
+
+
+def test_bins_loss_is_cross_entropy_plus_the_target_bins_offset():
+    target = torch.zeros(1, 16)
+    target[0, 4:10] = torch.tensor([0.9, 0.5, 0.3, -0.2, 0.1, -0.4])
+    target[0, 13] = 1.0  # bin 3
+    pred = torch.zeros(1, 16)
+    pred[0, 0] = 0.5  # a position code 0.5 off: smooth L1 0.125
+    pred[0, 4 + 3] = 0.2  # the target bin's offset 0.4 off: 0.08
+    pred[0, 4:7] = torch.tensor([5.0, -5.0, 5.0])  # other bins' offsets do not count
+    expected = 0.125 + math.log(6) + 0.08  # equal scores: cross-entropy log 6
+    assert grasp_loss(pred, target, angle_bins=6).item() == pytest.approx(expected, abs=1e-5)
+    pred[0, 10 + 3] = 30.0  # all the score on the target bin: no cross-entropy left
+    assert grasp_loss(pred, target, angle_bins=6).item() == pytest.approx(0.205, abs=1e-5)
+    pred[0, 10 + 3], pred[0, 10 + 0] = 0.0, 30.0  # all on bin 0: cross-entropy 30
+    assert grasp_loss(pred, target, angle_bins=6).item() == pytest.approx(30.205, abs=1e-4)
+    with pytest.raises(ValueError, match="16 columns"):
+        grasp_loss(pred[:, :15], target[:, :15], angle_bins=6)
+    # The best target of two candidates is the one whose bin the prediction scores highest.
+    other = target.clone()
+    other[0, 10:] = 0.0
+    other[0, 10] = 1.0
+    chosen = best_grasp_codes(pred, torch.stack([target, other], dim=1),
+                              torch.ones(1, 2, dtype=torch.bool), angle_bins=6)
+    assert torch.equal(chosen, other)
 
 
 def test_coder_rejects_unknown_encoding():
@@ -179,6 +237,13 @@ def test_fit_target_stats_shapes_and_determinism():
     empty = {**t, "grasps": torch.zeros(0, 5), "grasp_object": torch.zeros(0, dtype=torch.int64)}
     with pytest.raises(ValueError, match="at least one object with grasps"):
         fit_target_stats([empty], coder)
+    # The bins code normalises its 4 position codes only, with the same statistics.
+    bins = fit_target_stats([t], GraspCoder("bins"), seed=3)
+    assert bins.grasp_mean.shape == (16,)
+    assert torch.allclose(bins.grasp_mean[:4], a.grasp_mean[:4])
+    assert torch.allclose(bins.grasp_std[:4], a.grasp_std[:4])
+    assert torch.equal(bins.grasp_mean[4:], torch.zeros(12))
+    assert torch.equal(bins.grasp_std[4:], torch.ones(12))
 
 
 def test_select_class_grasps_takes_the_predicted_class_block():

@@ -201,6 +201,41 @@ def test_cos_sin_encoding_outputs_six_codes_per_class(batch):
         assert model(rgb, depth)[0]["grasps"].shape[1] == 5
 
 
+def test_angle_bins_output_trains_detects_and_survives_save_load(batch, tmp_path: Path):
+    """``angle_encoding="bins"``: 4 + 2B codes per class; on fixed ROI features (everything but
+    the grasp FC layers frozen, batch norm in eval, the same sampling every step) the grasp
+    loss of eq. 4.9 with the bins code falls, and the bin count survives save/load."""
+    rgb, depth, targets = batch
+    model = small_model(angle_encoding="bins", angle_bins=4)
+    fc = model.roi_heads.grasp_head.fc
+    assert fc[-1].out_features == (4 + 2 * 4) * 2
+    model.roi_heads.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
+    assert torch.equal(model.roi_heads.grasp_std[4:], torch.ones(8))
+    model.requires_grad_(False)
+    fc.requires_grad_(True)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.eval()
+    optimiser = torch.optim.AdamW(fc.parameters(), lr=1e-3)
+    grasp_losses = []
+    for _ in range(9):
+        torch.manual_seed(1)  # the same proposals, ROI sample and dropout masks every step
+        loss = model(rgb, depth, targets)["loss_grasp"]
+        grasp_losses.append(loss.item())
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    assert grasp_losses[0] > 0 and all(math.isfinite(v) for v in grasp_losses)
+    assert grasp_losses[-1] < 0.25 * grasp_losses[0]
+    loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()
+    assert loaded.config["angle_encoding"] == "bins" and loaded.config["angle_bins"] == 4
+    with torch.no_grad():
+        out = loaded(rgb, depth)
+    grasps = torch.cat([d["grasps"] for d in out])
+    assert grasps.shape[0] > 0 and grasps.shape[1] == 5
+    assert ((grasps[:, 4] >= -math.pi / 2) & (grasps[:, 4] < math.pi / 2)).all()
+
+
 def test_bad_inputs_raise_clear_errors(batch):
     rgb, depth, targets = batch
     model = small_model()

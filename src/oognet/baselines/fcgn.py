@@ -57,6 +57,8 @@ from torch import Tensor, nn
 from oognet.metrics.rectangle import grasp_polygons
 from oognet.model.backbone import load_resnet
 from oognet.model.model import IMAGENET_MEAN, IMAGENET_STD
+from oognet.model.targets import angle_bin_centres as anchor_angles  # −π/2 + (a + ½) π / k
+from oognet.model.targets import wrap_angle
 
 PAPER_ANCHOR_SIZE_PX = 54.0  # Zhou et al. 2018: anchor side at a 320 x 320 input
 PAPER_INPUT_PX = 320.0
@@ -74,16 +76,6 @@ EXTRACTORS: dict[str, _Extractor] = {
     "resnet50": _Extractor(1024),
     "resnet101": _Extractor(1024),
 }
-
-
-def wrap_angle(theta_rad: Tensor) -> Tensor:
-    """Angles into [−π/2, π/2): a grasp rectangle is unchanged by a half turn."""
-    return torch.remainder(theta_rad + math.pi / 2, math.pi) - math.pi / 2
-
-
-def anchor_angles(k: int) -> Tensor:
-    """The ``k`` anchor angles ``−π/2 + (a + ½) π / k`` in radians, evenly over 180°, ``(k,)``."""
-    return -math.pi / 2 + (torch.arange(k, dtype=torch.float32) + 0.5) * math.pi / k
 
 
 def oriented_anchors(feature_hw: tuple[int, int], image_hw: tuple[int, int], k: int,

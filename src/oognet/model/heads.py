@@ -255,12 +255,13 @@ class OOGNetRoIHeads(RoIHeads):
         period = self._angle_period()
         preds = select_class_grasps(grasp_regression, all_labels[idx], d).split(
             [m.shape[0] for m in masks])
-        grasp_targets = torch.cat([best_grasp_codes(p, c, m, period)
+        bins = self.grasp_coder.angle_bins
+        grasp_targets = torch.cat([best_grasp_codes(p, c, m, period, bins)
                                    for p, c, m in zip(preds, candidates, masks, strict=True)])
         box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
         return oognet_roi_loss(class_logits, box_regression, grasp_regression, all_labels,
                                box_targets, grasp_targets, idx, period,
-                               self.box_weight, self.grasp_weight)
+                               self.box_weight, self.grasp_weight, bins)
 
     def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
                 image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:

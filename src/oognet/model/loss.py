@@ -33,23 +33,43 @@ def box_loss(pred: Tensor, target: Tensor) -> Tensor:
     return smooth_l1(pred - target).sum(dim=1)
 
 
-def grasp_loss(pred: Tensor, target: Tensor, angle_period: float | None = None) -> Tensor:
+def grasp_loss(pred: Tensor, target: Tensor, angle_period: float | None = None,
+               angle_bins: int = 0) -> Tensor:
     """L_grasp per ROI (eq. 4.9), ``(F, D)`` -> ``(F,)``.
 
     With ``angle_period`` (the period π of θ expressed in normalised units, i.e. π / std_θ) the
     difference of the angle code (column 4) is taken modulo that period, so a prediction θ + π
     for a target θ costs nothing. ``None`` for the continuous ``(cos 2θ, sin 2θ)`` code.
+    ``angle_bins`` ``B`` > 0 selects the ``"bins"`` code (:class:`oognet.model.targets.GraspCoder`):
+    smooth L1 on the 4 position codes, plus the cross-entropy of the ``B`` bin scores against the
+    target's bin, plus smooth L1 on that bin's offset.
     """
+    if angle_bins:
+        return _binned_grasp_loss(pred, target, angle_bins)
     d = pred - target
     if angle_period is not None:
         d = torch.cat([d[:, :4], periodic_difference(d[:, 4:5], angle_period), d[:, 5:]], dim=1)
     return smooth_l1(d).sum(dim=1)
 
 
+def _binned_grasp_loss(pred: Tensor, target: Tensor, b: int) -> Tensor:
+    """:func:`grasp_loss` of the bins code: columns 4..4+B offsets, 4+B.. scores."""
+    if pred.shape[1] != 4 + 2 * b or target.shape[1] != 4 + 2 * b:
+        raise ValueError(f"the bins code of {b} bins has {4 + 2 * b} columns, got "
+                         f"{pred.shape[1]} (prediction) and {target.shape[1]} (target)")
+    position = smooth_l1(pred[:, :4] - target[:, :4]).sum(dim=1)
+    target_bin = target[:, 4 + b:].argmax(dim=1, keepdim=True)
+    bin_score = F.cross_entropy(pred[:, 4 + b:], target_bin[:, 0], reduction="none")
+    offset = smooth_l1(pred[:, 4:4 + b].gather(1, target_bin)
+                       - target[:, 4:4 + b].gather(1, target_bin))[:, 0]
+    return position + bin_score + offset
+
+
 def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regression: Tensor,
                     labels: Tensor, box_targets: Tensor, grasp_targets: Tensor,
                     grasp_rois: Tensor, angle_period: float | None = None,
-                    box_weight: float = 1.0, grasp_weight: float = 1.0) -> dict[str, Tensor]:
+                    box_weight: float = 1.0, grasp_weight: float = 1.0,
+                    angle_bins: int = 0) -> dict[str, Tensor]:
     """eq. 4.8: L_cls + λ[u ≥ 1] L_box + λ'[u ≥ 1] L_grasp, averaged over the R ROIs.
 
     ``class_logits`` ``(R, K+1)``; ``box_regression`` ``(R, 4(K+1))`` class-specific codes;
@@ -57,7 +77,8 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
     of the ROIs ``grasp_rois`` ``(F,)`` (indices into the R ROIs; the grasp branch has no
     background output); ``labels`` ``(R,)`` the ground-truth class u; ``box_targets``
     ``(R, 4)``; ``grasp_targets`` ``(F, D)``.
-    ``box_weight`` and ``grasp_weight`` are λ and λ' (1 in the thesis).
+    ``box_weight`` and ``grasp_weight`` are λ and λ' (1 in the thesis); ``angle_period`` and
+    ``angle_bins`` as in :func:`grasp_loss`.
 
     Returns ``loss_classifier``, ``loss_box_reg`` and ``loss_grasp`` (scalars).
     """
@@ -72,6 +93,7 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
     g_labels = labels[grasp_rois]
     g_fg = torch.nonzero(g_labels >= 1).squeeze(1)  # eq. 4.11 for the grasp term
     pred = select_class_grasps(grasp_regression[g_fg], g_labels[g_fg], grasp_targets.shape[1])
-    loss_grasp = grasp_loss(pred, grasp_targets[g_fg], angle_period).sum() / n  # G_u, eq. 4.9
+    loss_grasp = grasp_loss(pred, grasp_targets[g_fg], angle_period,
+                            angle_bins).sum() / n  # G_u, eq. 4.9
     return {"loss_classifier": loss_cls, "loss_box_reg": box_weight * loss_box,
             "loss_grasp": grasp_weight * loss_grasp}

@@ -41,7 +41,7 @@ from oognet.model.heads import (
 )
 from oognet.model.postprocess import resize_grasps
 from oognet.model.rpn import oognet_rpn
-from oognet.model.targets import GraspCoder, TargetStats
+from oognet.model.targets import DEFAULT_ANGLE_BINS, GraspCoder, TargetStats
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -177,14 +177,17 @@ def oognet(num_classes: int, backbone: str = "resnet101",
            angle_encoding: str = "angle", norm: str | None = None,
            class_names: list[str] | None = None, box_weight: float = 1.0,
            grasp_weight: float = 1.0, box_head: str = "mlp", grasp_target: str = "nearest",
-           grasp_output: str = "per_class", **overrides: Any) -> OOGNet:
+           grasp_output: str = "per_class", angle_bins: int = DEFAULT_ANGLE_BINS,
+           **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
     ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
     torchvision's ImageNet state dict of that ResNet, loaded into both streams and the grasp
     trunk; ``pretrained=False`` starts from random weights, explicitly (see
     :func:`oognet.model.backbone.load_resnet`). New layers start from N(0, 0.02) (4.6.2).
-    ``angle_encoding``: ``"angle"`` (5 codes, thesis) or ``"cos_sin"`` (6 codes, ablation).
+    ``angle_encoding``: ``"angle"`` (5 codes, thesis), ``"cos_sin"`` (6 codes, ablation) or
+    ``"bins"`` (``angle_bins`` orientation bins with an offset each, ablation; see
+    :mod:`oognet.model.targets`).
     ``norm``: ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
     ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
     a term off for ablations). ``box_head``: ``"mlp"`` (reduced ROI + two-layer MLP, default)
@@ -224,7 +227,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     rpn = oognet_rpn(streams.out_channels, anchor_sizes=tuple(opts["anchor_sizes"]),
                      post_nms_top_n=dict(zip(("training", "testing"),
                                              opts["rpn_post_nms_top_n"], strict=True)))
-    coder = GraspCoder(angle_encoding)
+    coder = GraspCoder(angle_encoding, angle_bins)
     # The resnet head is the grasp trunk's twin, with its (ImageNet or ResNet-default) start.
     roi_box_head = (RoIBoxHead(streams.out_channels, opts["box_reduced_channels"],
                                opts["box_representation"]) if box_head == "mlp"
@@ -248,5 +251,5 @@ def oognet(num_classes: int, backbone: str = "resnet101",
               "norm": norm, "class_names": None if class_names is None else list(class_names),
               "box_weight": float(box_weight), "grasp_weight": float(grasp_weight),
               "box_head": box_head, "grasp_target": grasp_target, "grasp_output": grasp_output,
-              **opts}
+              "angle_bins": angle_bins, **opts}
     return OOGNet(streams, rpn, roi_heads, transform, config)

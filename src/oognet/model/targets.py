@@ -2,7 +2,7 @@
 grasp per proposal, and the zero-mean / unit-variance statistics of the targets.
 
 Shapes: ``R`` ROIs, ``G`` grasp rectangles of an image, ``D`` grasp code size (5 for the
-``"angle"`` encoding, 6 for ``"cos_sin"``).
+``"angle"`` encoding, 6 for ``"cos_sin"``, ``4 + 2B`` for ``"bins"`` with ``B`` bins).
 
 A grasp is ``(x, y, w, h, θ)`` in pixels and radians (eq. 4.7, Fig. 4.4): centre, gripper
 opening ``w`` along ``(cos θ, sin θ)``, plate height ``h`` across it. It is coded relative to an
@@ -19,6 +19,13 @@ ROI's axes. The angle is periodic: θ and θ + π are the same rectangle. Two en
   ±π/2.
 * ``"cos_sin"`` (ablation, as GR-ConvNet): the target is ``(cos 2θ, sin 2θ)``, continuous and
   invariant under θ -> θ + π by construction; decoded with ``θ = atan2(sin, cos) / 2``.
+* ``"bins"`` (ablation, as FCGN's oriented anchors, Zhou et al. 2018): the half turn is cut into
+  ``B`` bins of width ``π / B`` centred at :func:`angle_bin_centres`; the code is ``B`` offsets
+  ``wrap(θ − c_b) / (π / B)`` (one per bin) and ``B`` bin scores. The target's scores are the
+  one-hot vector of the bin nearest θ modulo π; the loss is a cross-entropy over the bins plus
+  smooth L1 on the target bin's offset only, and decoding takes the best-scored bin and its
+  offset. Where an object's rectangles point two ways, the scores can hold both, and decoding
+  picks one, instead of regressing to an angle between them.
 
 An object has several grasp rectangles and a ROI regresses one. 4.4.3 does not say which one is
 the target ``g``; two rules are offered (``grasp_target``):
@@ -38,13 +45,15 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 from torchvision.models.detection._utils import BoxCoder
 from torchvision.ops import box_iou
 
 from oognet.model.loss import grasp_loss
 
-ANGLE_ENCODINGS = ("angle", "cos_sin")
+ANGLE_ENCODINGS = ("angle", "cos_sin", "bins")
+DEFAULT_ANGLE_BINS = 6  # as FCGN's k = 6 oriented anchors (Zhou et al. 2018): 30° bins
 GRASP_TARGETS = ("nearest", "best")
 _LOG_SIZE_CLIP = math.log(1000.0 / 16)  # as torchvision's BoxCoder: keeps exp() finite
 
@@ -54,15 +63,33 @@ def wrap_angle(theta_rad: Tensor) -> Tensor:
     return torch.remainder(theta_rad + math.pi / 2, math.pi) - math.pi / 2
 
 
-class GraspCoder:
-    """Encode grasps ``(R, 5)`` relative to ROIs ``(R, 4)`` into codes ``(R, D)`` and back."""
+def angle_bin_centres(k: int) -> Tensor:
+    """The ``k`` angles ``−π/2 + (b + ½) π / k`` in radians, evenly over a half turn, ``(k,)``:
+    the centres of the ``"bins"`` angle code and FCGN's anchor angles."""
+    return -math.pi / 2 + (torch.arange(k, dtype=torch.float32) + 0.5) * math.pi / k
 
-    def __init__(self, angle_encoding: str = "angle") -> None:
+
+class GraspCoder:
+    """Encode grasps ``(R, 5)`` relative to ROIs ``(R, 4)`` into codes ``(R, D)`` and back.
+
+    ``angle_bins`` is ``B`` of the ``"bins"`` encoding (ignored by the other two).
+    """
+
+    def __init__(self, angle_encoding: str = "angle",
+                 angle_bins: int = DEFAULT_ANGLE_BINS) -> None:
         if angle_encoding not in ANGLE_ENCODINGS:
             raise ValueError(f"angle_encoding must be one of {ANGLE_ENCODINGS}, "
                              f"got {angle_encoding!r}")
+        if angle_encoding == "bins" and (not isinstance(angle_bins, int) or angle_bins < 2):
+            raise ValueError(f"angle_bins must be an int >= 2, got {angle_bins!r}")
         self.angle_encoding = angle_encoding
-        self.code_size = 5 if angle_encoding == "angle" else 6
+        # B of the bins code, 0 for the others (the loss reads it: see grasp_loss).
+        self.angle_bins = angle_bins if angle_encoding == "bins" else 0
+        self.code_size = {"angle": 5, "cos_sin": 6, "bins": 4 + 2 * self.angle_bins}[
+            angle_encoding]
+        # Leading codes normalised to zero mean / unit variance (4.4.3); the bins code's
+        # offsets (already in bin widths) and scores are not.
+        self.normalised_size = 4 if self.angle_bins else self.code_size
         # Period of the angle code (radians) for the loss; None where the code is continuous.
         self.angle_period = math.pi if angle_encoding == "angle" else None
 
@@ -77,17 +104,36 @@ class GraspCoder:
         cx, cy, pw, ph, s = self._roi_geometry(rois)
         x, y, w, h, t = grasps.unbind(1)
         pos = [(x - cx) / pw, (y - cy) / ph, torch.log(w / s), torch.log(h / s)]
+        if self.angle_bins:
+            return torch.cat([torch.stack(pos, dim=1), self._bin_code(t)], dim=1)
         angle = ([wrap_angle(t)] if self.angle_encoding == "angle"
                  else [torch.cos(2 * t), torch.sin(2 * t)])
         return torch.stack(pos + angle, dim=1)
+
+    def _bin_code(self, theta_rad: Tensor) -> Tensor:
+        """Angles ``(R,)`` -> the bins code ``(R, 2B)``: offsets from every bin centre in bin
+        widths, then the one-hot scores of the bin nearest θ modulo π."""
+        b = self.angle_bins
+        width = math.pi / b
+        theta = wrap_angle(theta_rad)
+        offsets = wrap_angle(theta[:, None] - angle_bin_centres(b).to(theta)[None, :]) / width
+        nearest = torch.floor((theta + math.pi / 2) / width).long().clamp(0, b - 1)
+        return torch.cat([offsets, F.one_hot(nearest, b).to(offsets)], dim=1)
 
     def decode(self, codes: Tensor, rois: Tensor) -> Tensor:
         """Codes ``(R, D)`` and ROIs ``(R, 4)`` -> grasps ``(R, 5)``, θ in ``[-π/2, π/2)``."""
         cx, cy, pw, ph, s = self._roi_geometry(rois)
         tw = codes[:, 2].clamp(max=_LOG_SIZE_CLIP)
         th = codes[:, 3].clamp(max=_LOG_SIZE_CLIP)
-        theta = (codes[:, 4] if self.angle_encoding == "angle"
-                 else 0.5 * torch.atan2(codes[:, 5], codes[:, 4]))
+        if self.angle_bins:
+            b = self.angle_bins
+            best = codes[:, 4 + b:].argmax(dim=1, keepdim=True)
+            offset = codes[:, 4:4 + b].gather(1, best)[:, 0]
+            theta = angle_bin_centres(b).to(codes)[best[:, 0]] + offset * (math.pi / b)
+        elif self.angle_encoding == "angle":
+            theta = codes[:, 4]
+        else:
+            theta = 0.5 * torch.atan2(codes[:, 5], codes[:, 4])
         return torch.stack([cx + codes[:, 0] * pw, cy + codes[:, 1] * ph, torch.exp(tw) * s,
                             torch.exp(th) * s, wrap_angle(theta)], dim=1)
 
@@ -125,14 +171,14 @@ def object_grasp_mask(objects: Tensor, grasp_object: Tensor) -> Tensor:
 
 
 def best_grasp_codes(pred: Tensor, candidates: Tensor, mask: Tensor,
-                     angle_period: float | None = None) -> Tensor:
+                     angle_period: float | None = None, angle_bins: int = 0) -> Tensor:
     """Per ROI, the candidate target the prediction is nearest to in the grasp loss (eq. 4.9),
     so that L_grasp(pred, chosen) = min over candidates (``grasp_target="best"``).
 
     ``pred`` ``(F, D)`` and ``candidates`` ``(F, G, D)`` are normalised codes, ``mask``
-    ``(F, G)`` marks each ROI's real candidates (at least one per row); ``angle_period`` as in
-    :func:`oognet.model.loss.grasp_loss`. Returns ``(F, D)``. The choice is made without
-    gradient: the gradient of a minimum is that of its smallest term.
+    ``(F, G)`` marks each ROI's real candidates (at least one per row); ``angle_period`` and
+    ``angle_bins`` as in :func:`oognet.model.loss.grasp_loss`. Returns ``(F, D)``. The choice is
+    made without gradient: the gradient of a minimum is that of its smallest term.
     """
     f, g, d = candidates.shape
     if f == 0:
@@ -141,7 +187,7 @@ def best_grasp_codes(pred: Tensor, candidates: Tensor, mask: Tensor,
         raise ValueError("best_grasp_codes needs at least one candidate per ROI")
     with torch.no_grad():
         cost = grasp_loss(pred.detach()[:, None].expand(f, g, d).reshape(-1, d),
-                          candidates.reshape(-1, d), angle_period).reshape(f, g)
+                          candidates.reshape(-1, d), angle_period, angle_bins).reshape(f, g)
         best = cost.masked_fill(~mask, math.inf).argmin(dim=1)
     return candidates[torch.arange(f, device=candidates.device), best]
 
@@ -176,7 +222,8 @@ def fit_target_stats(targets: Iterable[Mapping[str, Tensor]], coder: GraspCoder,
     copies of it, with the target grasp chosen by :func:`nearest_grasps`.
 
     ``targets`` are detection-convention dicts with ``boxes`` ``(R, 4)``, ``grasps`` ``(G, 5)``
-    and ``grasp_object`` ``(G,)``. A standard deviation of 0 (a constant code) becomes 1.
+    and ``grasp_object`` ``(G,)``. A standard deviation of 0 (a constant code) becomes 1; codes
+    past ``coder.normalised_size`` (the bins code's offsets and scores) keep mean 0 and std 1.
     ``grasp_target="best"`` uses the same statistics: they only set the units of the codes.
     """
     box_coder = BoxCoder(weights=(1.0, 1.0, 1.0, 1.0))
@@ -198,4 +245,6 @@ def fit_target_stats(targets: Iterable[Mapping[str, Tensor]], coder: GraspCoder,
         s = x.std(dim=0)
         return torch.where(s > 1e-6, s, torch.ones_like(s))
 
-    return TargetStats(b.mean(0).float(), std(b).float(), g.mean(0).float(), std(g).float())
+    g_mean, g_std = g.mean(0), std(g)
+    g_mean[coder.normalised_size:], g_std[coder.normalised_size:] = 0.0, 1.0  # bins: as coded
+    return TargetStats(b.mean(0).float(), std(b).float(), g_mean.float(), g_std.float())
