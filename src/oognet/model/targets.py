@@ -11,7 +11,7 @@ ROI ``(x1, y1, x2, y2)`` with centre ``(cx, cy)``, size ``(pw, ph)`` and scale `
     tx = (x - cx) / pw      ty = (y - cy) / ph      tw = log(w / s)      th = log(h / s)
 
 ``w`` and ``h`` use the rotation-invariant scale ``s`` because they are not aligned with the
-ROI's axes. The angle is periodic: θ and θ + π are the same rectangle. Two encodings handle it:
+ROI's axes. The angle is periodic: θ and θ + π are the same rectangle. Three encodings handle it:
 
 * ``"angle"`` (the thesis' 5 parameters): the target is θ wrapped to ``[-π/2, π/2)`` and the
   grasp loss takes the difference between prediction and target modulo π (see
