@@ -119,6 +119,8 @@ def test_coder_round_trip_and_half_turn_symmetry(encoding: str):
     assert torch.allclose(coder.encode(turned, rois), codes, atol=1e-5)
     loss = grasp_loss(coder.encode(turned, rois), codes, coder.angle_period, coder.angle_bins)
     assert torch.allclose(loss, grasp_loss(codes, codes, coder.angle_period, coder.angle_bins))
+    if not coder.angle_bins:  # the bins loss holds a cross-entropy, which never reaches 0
+        assert torch.allclose(loss, torch.zeros(2), atol=1e-6)
 
 
 def test_bins_code_by_hand():
