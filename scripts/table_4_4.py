@@ -72,6 +72,7 @@ from eegnets.config import compose_run_config
 from oognet.baselines.association import GRASP_SCORE_THRESHOLD, associate
 from oognet.baselines.common import RESNET_WEIGHT_FILES, predict_grasps, train_grasp_model
 from oognet.baselines.detector import detect, faster_rcnn, train_detector
+from oognet.baselines.fcgn import FCGN
 from oognet.baselines.grconvnet import GRConvNet
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.data.visualize import save_figure
@@ -343,16 +344,6 @@ def median_plate_height_frac(dataset: GraspDataset) -> float:
     return float(np.median(np.concatenate(fracs)))
 
 
-def fcgn_class() -> type | None:
-    """``oognet.baselines.fcgn.FCGN``, or ``None`` with a warning while it does not exist."""
-    try:
-        from oognet.baselines.fcgn import FCGN
-    except ImportError as exc:
-        print(f"WARNING: FCGN rows skipped, oognet.baselines.fcgn cannot be imported ({exc})")
-        return None
-    return FCGN
-
-
 def synchronize(device: str) -> None:
     if str(device).startswith("cuda"):
         torch.cuda.synchronize()
@@ -587,7 +578,7 @@ def networks_run(row: TableRow, run: Run, trained: dict[str, Trained]) -> str:
     return f"Faster R-CNN {p.detector_backbone} + {grasp}"
 
 
-def train_models(run: Run, rows: Sequence[TableRow], fcgn: type | None
+def train_models(run: Run, rows: Sequence[TableRow]
                  ) -> tuple[dict[str, Trained], dict[str, Any] | None]:
     """Every model the rows need, trained on the shared budget or loaded; OOGNet's run row."""
     args, p, device = run.args, run.profile, run.device
@@ -633,7 +624,7 @@ def train_models(run: Run, rows: Sequence[TableRow], fcgn: type | None
             kw = {"backbone": used, **pre(used), "num_anchor_angles": 6}
             trained[key] = load_or_train(run.ckpt_dir / f"{key}.pt",
                                          {**grasp_spec, "model": "fcgn", **kw},
-                                         lambda kw=kw: fcgn(**kw), dense(r), device)
+                                         lambda kw=kw: FCGN(**kw), dense(r), device)
         else:
             trained[key], oognet_row = load_or_train_oognet(
                 run.ckpt_dir, {**run.base_spec, "overrides": [  # how it trained is no matter
@@ -681,9 +672,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     run = prepare(args, started)
     print(run.budget)
     selected = [r for r in ROWS if r.key in args.rows]
-    fcgn = fcgn_class() if any(r.kind == "fcgn" for r in selected) else None
-    selected = [r for r in selected if r.kind != "fcgn" or fcgn is not None]
-    trained, oognet_row = train_models(run, selected, fcgn)
+    trained, oognet_row = train_models(run, selected)
     samples = held_out_samples(run.test_set)
     scored = score_models(run, selected, trained, samples)
 
