@@ -54,6 +54,7 @@ import math
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -399,6 +400,21 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def code_version(repo: Path = ROOT) -> str:
+    """The commit the script ran from (``git rev-parse HEAD``), with ``+uncommitted changes``
+    when the checkout differs from it, or ``"unknown (...)"`` outside a git checkout: ties a
+    table to the code that produced it."""
+    try:
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], check=True,
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
+                                "--untracked-files=no"], check=True, capture_output=True,
+                               text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError) as exc:
+        return f"unknown ({repo} is not a git checkout: {exc})"
+    return f"{head}+uncommitted changes" if dirty else head
+
+
 def cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo (Linux), else what :mod:`platform` knows."""
     cpuinfo = Path("/proc/cpuinfo")
@@ -723,7 +739,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         "fps": {"images": min(run.profile.fps_images, len(samples)),
                 "warmup": run.profile.fps_warmup, "batch": 1},
         "train_loss": {k: t.history for k, t in trained.items()},
-        "versions": package_versions(), "machine": cpu_model(),
+        "versions": package_versions(), "machine": cpu_model(), "code": code_version(),
         "dataset_sha256": file_sha256(run.root / "annotations.json"), "budget": run.budget,
     }
     atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
