@@ -38,10 +38,10 @@ the same model (trained, scored and timed once).
 
 Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.csv``,
 ``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, package versions, CPU,
-the SHA-256 of the annotations), ``predictions.png`` (a few held-out scenes per model),
-``oognet/`` (OOGNet's run folder) and, unless ``--checkpoint-dir`` names another folder,
-``checkpoints/``. A checkpoint there is loaded instead of training when it was trained with
-the same settings; otherwise the script stops and names it.
+the code's commit, the SHA-256 of the annotations), ``predictions.png`` (a few held-out scenes
+per model), ``oognet/`` (OOGNet's run folder) and, unless ``--checkpoint-dir`` names another
+folder, ``checkpoints/``. A checkpoint there is loaded instead of training when it was trained
+with the same settings; otherwise the script stops and names it.
 """
 
 from __future__ import annotations
