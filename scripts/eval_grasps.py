@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from oognet.data.datamodule import split_image_ids
 from oognet.data.dataset import GraspDataset
 from oognet.data.visualize import save_figure
@@ -48,6 +50,10 @@ def main() -> None:
     print(f"{'top-1 grasp success':<22}{100 * ev.top1_grasp_success:>8.1f}   (% of objects)")
     print("top-1 outcomes (objects): "
           + ", ".join(f"{name} {n}" for name, n in ev.top1_outcomes.items()))
+    errors = ev.top1_angle_errors_deg
+    if errors.size:
+        print(f"orientation error of the {errors.size} top-1 grasps that overlap a rectangle: "
+              f"median {np.median(errors):.1f}°, 90th percentile {np.percentile(errors, 90):.1f}°")
     if args.figure:
         index = {im_id: k for k, im_id in enumerate(ds.image_ids)}
         panels = []

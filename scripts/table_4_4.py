@@ -39,9 +39,11 @@ the same model (trained, scored and timed once).
 Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.csv``,
 ``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, package versions, CPU,
 the code's commit, the SHA-256 of the annotations), ``predictions.png`` (a few held-out scenes
-per model), ``oognet/`` (OOGNet's run folder) and, unless ``--checkpoint-dir`` names another
-folder, ``checkpoints/``. A checkpoint there is loaded instead of training when it was trained
-with the same settings; otherwise the script stops and names it.
+per model), ``angle_errors.png`` (per model, the orientation errors of the top-1 grasps that
+overlap a rectangle of their object), ``oognet/`` (OOGNet's run folder) and, unless
+``--checkpoint-dir`` names another folder, ``checkpoints/``. A checkpoint there is loaded
+instead of training when it was trained with the same settings; otherwise the script stops
+and names it.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from matplotlib.figure import Figure
 from torch import nn
 
 from eegnets.config import compose_run_config
@@ -78,7 +81,7 @@ from oognet.baselines.grconvnet import GRConvNet
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.data.visualize import save_figure
 from oognet.metrics.mapg import GraspEvaluation, Predictions, evaluate
-from oognet.metrics.rectangle import GRASP_OUTCOMES
+from oognet.metrics.rectangle import ANGLE_TOLERANCE_RAD, GRASP_OUTCOMES
 from oognet.model import load_oognet
 from oognet.training import (
     atomic_write,
@@ -441,6 +444,13 @@ def top1_outcome_shares(ev: GraspEvaluation) -> dict[str, float]:
             for o in OUTCOMES}
 
 
+def median_angle_error(ev: GraspEvaluation) -> float:
+    """Median orientation error (degrees) of the top-1 grasps that overlap a rectangle of
+    their object (:func:`oognet.metrics.mapg.top1_angle_errors_deg`); NaN when none does."""
+    errors = ev.top1_angle_errors_deg
+    return round(float(np.median(errors)), 1) if errors.size else float("nan")
+
+
 def markdown(rows: list[dict[str, Any]], budget: str) -> str:
     """Table 4.4 as Markdown, ours beside the thesis'."""
     lines = ["| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | box AP50 (%) "
@@ -453,12 +463,15 @@ def markdown(rows: list[dict[str, Any]], budget: str) -> str:
     lines += ["", "Top-1 grasp of each test object (% of objects; its highest-scoring detection "
               "of its class with box IoU > 0.5, under the rectangle metric of 4.7.3):", "",
               "| Algorithm | correct | angle off (overlap ok) | overlap too small (angle ok) "
-              "| both fail | no detection |", "|---|---|---|---|---|---|"]
+              "| both fail | no detection | median angle error (°) |",
+              "|---|---|---|---|---|---|---|"]
     lines += [f"| {r['algorithm']} | " + " | ".join(f"{r[f'top1_{o}']:.1f}" for o in OUTCOMES)
-              + " |" for r in rows]
+              + f" | {r['top1_angle_error_median']:.1f} |" for r in rows]
     return ("\n".join(lines) + f"\n\n{budget} fps: single images incl. pre- and "
             f"post-processing; train (s): wall time, the detector's included in the combined "
-            f"rows.\n")
+            f"rows; median angle error: over the top-1 grasps that overlap one of their "
+            f"object's rectangles (Jaccard > 0.25), the orientation difference to the nearest "
+            f"of those in angle (under 30° = correct).\n")
 
 
 def figure_panels(samples: Sequence[Sample], names: dict[int, str],
@@ -491,14 +504,32 @@ def figure_panels(samples: Sequence[Sample], names: dict[int, str],
     return panels
 
 
-def save_figure_atomic(panels: list[dict], path: Path, cols: int) -> None:
-    """:func:`save_figure` into a temporary PNG beside ``path``, then renamed over it."""
+def save_png_atomic(path: Path, draw: Callable[[str], None]) -> None:
+    """``draw(tmp)`` writes a PNG into a temporary file beside ``path``, renamed over it."""
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
     try:
-        save_figure(panels, str(tmp), cols=cols)
+        draw(str(tmp))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def angle_error_figure(errors: dict[str, np.ndarray]) -> Figure:
+    """One histogram per model of its top-1 orientation errors (degrees, 5° bins over
+    [0, 90]) as % of that model's overlapping top-1 grasps, the 30° tolerance of 4.7.3 marked."""
+    fig = Figure(figsize=(3.2 * len(errors), 2.8), layout="constrained")
+    axes = fig.subplots(1, len(errors), sharey=True, squeeze=False)[0]
+    tolerance = math.degrees(ANGLE_TOLERANCE_RAD)
+    for ax, (title, e) in zip(axes, errors.items(), strict=True):
+        weights = np.full(e.shape, 100.0 / e.size) if e.size else None
+        ax.hist(e, bins=np.arange(0.0, 91.0, 5.0), weights=weights, color="tab:blue")
+        ax.axvline(tolerance, color="tab:red", linestyle="--", linewidth=1)
+        median = f"median {np.median(e):.1f}°" if e.size else "none overlaps"
+        ax.set_title(f"{title}\nn = {e.size}, {median}", fontsize=8)
+        ax.set_xlabel("orientation error (°)")
+        ax.set_xlim(0, 90)
+    axes[0].set_ylabel("% of top-1 grasps that overlap")
+    return fig
 
 
 @dataclass
@@ -703,6 +734,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                      "box_map": _pct(ev.detection_map),
                      "top1_grasp": _pct(ev.top1_grasp_success),
                      **top1_outcome_shares(ev),
+                     "top1_angle_error_median": median_angle_error(ev),
                      "networks": networks_run(r, run, trained),
                      "train_s": round(trained[key].train_s + detector_s, 1),
                      "loaded": trained[key].loaded, "n_test": len(samples),
@@ -721,7 +753,10 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                           f"{networks_run(r, run, trained)} ({r.modality.upper()})")
     panels = figure_panels(shown, dict(enumerate(run.class_names, start=1)),
                            {k: scored[k][2][:len(shown)] for k in titles}, titles)
-    save_figure_atomic(panels, out / "predictions.png", cols=len(titles) + 1)
+    save_png_atomic(out / "predictions.png",
+                    lambda path: save_figure(panels, path, cols=len(titles) + 1))
+    fig = angle_error_figure({t: scored[k][0].top1_angle_errors_deg for k, t in titles.items()})
+    save_png_atomic(out / "angle_errors.png", lambda path: fig.savefig(path, dpi=120))
     settings = {
         "command": [sys.argv[0], *(sys.argv[1:] if argv is None else argv)],
         "started": started.isoformat(timespec="seconds"),

@@ -49,6 +49,9 @@ def test_eval_command_prints_the_table(tmp_path):
     assert any(ln.startswith("top-1 grasp success") and "75.0" in ln for ln in lines)
     outcomes = next(ln for ln in lines if ln.startswith("top-1 outcomes"))
     assert "undetected 0, correct 3," in outcomes  # the pen's wrong grasp is the fourth
+    # the three correct grasps lie on their rectangles; the crossed pen (J = 16/80) overlaps none
+    assert ("orientation error of the 3 top-1 grasps that overlap a rectangle: median 0.0°"
+            in out.stdout)
     assert (tmp_path / "f.png").stat().st_size > 5_000
 
 

@@ -13,6 +13,7 @@ from oognet.metrics.mapg import (
     average_precision,
     evaluate,
     mapg,
+    top1_angle_errors_deg,
     top1_grasp_outcomes,
 )
 from oognet.metrics.rectangle import (
@@ -22,6 +23,7 @@ from oognet.metrics.rectangle import (
     grasp_outcome,
     is_grasp_correct,
     jaccard_matrix,
+    overlap_angle_error_rad,
 )
 
 D = math.radians
@@ -145,6 +147,42 @@ def test_grasp_outcome_names_the_condition_that_fails():
     assert grasp_outcome(np.array(bar), np.zeros((0, 5))) == "both"
 
 
+def test_overlap_angle_error_on_hand_computed_cases():
+    bar, square = [50.0, 50.0, 40.0, 10.0, 0.0], [150.0, 50.0, 20.0, 20.0, 0.0]
+    gt = np.array([bar, square])
+    turned = [50.0, 50.0, 40.0, 10.0, D(20)]
+    assert j(turned, bar) > 0.25  # overlaps the bar, 20° off it
+    assert overlap_angle_error_rad(np.array(turned), gt) == pytest.approx(D(20))
+    # the square a quarter turn on (the same polygon): 90° from the only rectangle it overlaps
+    quarter = np.array([150.0, 50.0, 20.0, 20.0, D(90)])
+    assert overlap_angle_error_rad(quarter, gt) == pytest.approx(D(90))
+    # of two rectangles it overlaps, the nearer in angle counts; θ compared modulo π
+    crossed = np.array([square, [150.0, 50.0, 20.0, 20.0, D(170)]])
+    assert overlap_angle_error_rad(np.array([150.0, 50.0, 20.0, 20.0, D(-5)]),
+                                   crossed) == pytest.approx(D(5))
+    # overlapping nothing (45°-turned bar: J = 0.215), and no rectangles at all
+    assert math.isnan(overlap_angle_error_rad(np.array([50.0, 50.0, 40.0, 10.0, D(45)]), gt))
+    assert math.isnan(overlap_angle_error_rad(np.array(bar), np.zeros((0, 5))))
+
+
+def test_overlap_angle_error_splits_correct_from_angle_off():
+    rng = np.random.default_rng(3)
+    gt = np.column_stack([rng.uniform(40, 60, 4), rng.uniform(40, 60, 4),
+                          rng.uniform(20, 40, 4), rng.uniform(8, 15, 4),
+                          rng.uniform(-np.pi / 2, np.pi / 2, 4)])
+    seen = set()
+    for _ in range(300):
+        pred = np.array([*rng.uniform(35, 65, 2), rng.uniform(20, 40), rng.uniform(8, 15),
+                         rng.uniform(-np.pi, np.pi)])
+        outcome, err = grasp_outcome(pred, gt), overlap_angle_error_rad(pred, gt)
+        seen.add(outcome)
+        if outcome in ("correct", "angle"):
+            assert (err < D(30)) == (outcome == "correct") and 0.0 <= err <= np.pi / 2
+        else:
+            assert math.isnan(err)
+    assert {"correct", "angle"} <= seen and seen & {"overlap", "both"}
+
+
 def test_top1_outcomes_count_every_object_once():
     gts, preds = _hand_built()
     # an object of class 3 that nothing detects
@@ -157,6 +195,20 @@ def test_top1_outcomes_count_every_object_once():
                                                "overlap": 0, "both": 1}
     ev = evaluate(gts, preds)
     assert ev.top1_outcomes["undetected"] == 1 and ev.top1_grasp_success == pytest.approx(2 / 4)
+    # the two correct top-1 grasps lie exactly on their rectangles; A/2 overlaps none
+    np.testing.assert_allclose(top1_angle_errors_deg(gts, preds), [0.0, 0.0], atol=1e-9)
+    np.testing.assert_array_equal(ev.top1_angle_errors_deg, top1_angle_errors_deg(gts, preds))
+
+
+def test_top1_angle_errors_take_the_top_scoring_detection():
+    gts, preds = _hand_built()
+    p_b = preds[1]
+    # a higher-scoring detection of B's object whose grasp is the bar turned 20°
+    preds[1] = Predictions(boxes=np.vstack([p_b.boxes, [[0, 0, 100, 100]]]),
+                           labels=np.array([1, 1]), scores=np.array([0.75, 0.95]),
+                           grasps=np.vstack([p_b.grasps, [[50, 50, 40, 10, D(20)]]]))
+    errors = top1_angle_errors_deg(gts, preds)
+    np.testing.assert_allclose(np.sort(errors), [0.0, 20.0], atol=1e-9)
 
 
 def test_matching_takes_the_object_whose_grasp_fits():

@@ -8,6 +8,7 @@ import csv
 import hashlib
 import importlib.util
 import json
+import math
 import platform
 import subprocess
 import sys
@@ -41,7 +42,8 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
             "--num-threads", "1", "--device", "cpu"]
     rows = table.main([*args, "--out", str(tmp_path / "run1")])
     out = tmp_path / "run1"
-    for name in ("table_4_4.csv", "table_4_4.md", "settings.json", "predictions.png"):
+    for name in ("table_4_4.csv", "table_4_4.md", "settings.json", "predictions.png",
+                 "angle_errors.png"):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out
     assert "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps |" in printed
@@ -61,6 +63,8 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
         shares = [float(r[f"top1_{o}"]) for o in table.OUTCOMES]  # every object counted once
         assert sum(shares) == pytest.approx(100.0, abs=0.3)
         assert float(r["top1_correct"]) == float(r["top1_grasp"])
+        median = float(r["top1_angle_error_median"])  # NaN when no top-1 grasp overlaps
+        assert math.isnan(median) or 0.0 <= median <= 90.0
     assert thesis["oognet"] == (80.4, 11.1) and thesis["grconvnet_rgbd"] == (72.1, 46.9)
     settings = json.loads((out / "settings.json").read_text())
     assert settings["seed"] == 0 and settings["epochs"] == 2 and settings["batch_size"] == 2

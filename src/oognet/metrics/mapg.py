@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import contextlib
 import io
-from collections.abc import Sequence
+import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +33,12 @@ from pycocotools.coco import COCO
 from pycocotools.cocoeval import COCOeval
 from torchvision.ops import box_iou
 
-from oognet.metrics.rectangle import GRASP_OUTCOMES, correct_matrix, grasp_outcome
+from oognet.metrics.rectangle import (
+    GRASP_OUTCOMES,
+    correct_matrix,
+    grasp_outcome,
+    overlap_angle_error_rad,
+)
 
 BOX_IOU_THRESHOLD = 0.5  # 4.7.3, condition 1
 
@@ -68,6 +74,8 @@ class GraspEvaluation:
     top1_grasp_success: float  # fraction of ground-truth objects whose best detection grasps
     n_ground_truth: dict[int, int] = field(default_factory=dict)
     top1_outcomes: dict[str, int] = field(default_factory=dict)  # see top1_grasp_outcomes
+    # see top1_angle_errors_deg: one value per detected object whose top-1 grasp overlaps
+    top1_angle_errors_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -132,6 +140,20 @@ def mapg(gts: Sequence[GroundTruth],
     return (float(np.mean(list(ap.values()))) if ap else float("nan")), ap
 
 
+def _top1_grasps(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
+                 ) -> Iterator[tuple[np.ndarray | None, np.ndarray]]:
+    """Per ground-truth object, the grasp ``(5,)`` of its top-1 detection (the highest-scoring
+    one of its class with box IoU > 0.5; None when there is none) and the object's grasp
+    rectangles ``(M, 5)``."""
+    for g, p in zip(gts, preds, strict=True):
+        iou = _iou(p.boxes, g.boxes)
+        for j, c in enumerate(np.asarray(g.labels)):
+            hit = (np.asarray(p.labels) == c) & (iou[:, j] > BOX_IOU_THRESHOLD)
+            best = int(np.argmax(np.where(hit, p.scores, -np.inf))) if hit.any() else None
+            yield (None if best is None else np.asarray(p.grasps)[best],
+                   np.asarray(g.grasps[j]))
+
+
 def top1_grasp_outcomes(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
                         ) -> dict[str, int]:
     """Per ground-truth object, its top-1 detection (the highest-scoring one of its class with
@@ -140,16 +162,21 @@ def top1_grasp_outcomes(gts: Sequence[GroundTruth], preds: Sequence[Predictions]
     detection) and of each of :data:`~oognet.metrics.rectangle.GRASP_OUTCOMES`. They tell a
     grasp that is misplaced or missized from one that is turned wrong."""
     counts = dict.fromkeys(("undetected", *GRASP_OUTCOMES), 0)
-    for g, p in zip(gts, preds, strict=True):
-        iou = _iou(p.boxes, g.boxes)
-        for j, c in enumerate(np.asarray(g.labels)):
-            hit = (np.asarray(p.labels) == c) & (iou[:, j] > BOX_IOU_THRESHOLD)
-            if not hit.any():
-                counts["undetected"] += 1
-                continue
-            best = int(np.argmax(np.where(hit, p.scores, -np.inf)))
-            counts[grasp_outcome(np.asarray(p.grasps)[best], np.asarray(g.grasps[j]))] += 1
+    for grasp, rects in _top1_grasps(gts, preds):
+        counts["undetected" if grasp is None else grasp_outcome(grasp, rects)] += 1
     return counts
+
+
+def top1_angle_errors_deg(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
+                          ) -> np.ndarray:
+    """Orientation errors (degrees, in [0, 90]) of the top-1 grasps that overlap one of
+    their object's rectangles (:func:`oognet.metrics.rectangle.overlap_angle_error_rad`),
+    one per such object. Under 30° they are the ``"correct"`` outcomes of
+    :func:`top1_grasp_outcomes`, from 30° the ``"angle"`` ones; their spread tells a grasp
+    turned a little too far from one turned across the object."""
+    errors = (overlap_angle_error_rad(grasp, rects) for grasp, rects in _top1_grasps(gts, preds)
+              if grasp is not None)
+    return np.degrees(np.array([e for e in errors if not math.isnan(e)], dtype=float))
 
 
 def top1_grasp_success(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> float:
@@ -203,4 +230,5 @@ def evaluate(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> GraspE
     outcomes = top1_grasp_outcomes(gts, preds)
     return GraspEvaluation(mapg=m, ap_per_class=ap, detection_map=det, detection_ap50=det50,
                            top1_grasp_success=_success_rate(outcomes), n_ground_truth=counts,
-                           top1_outcomes=outcomes)
+                           top1_outcomes=outcomes,
+                           top1_angle_errors_deg=top1_angle_errors_deg(gts, preds))

@@ -123,6 +123,21 @@ def grasp_outcome(pred: np.ndarray, gt: np.ndarray) -> str:
     return "overlap" if close.any() else "both"
 
 
+def overlap_angle_error_rad(pred: np.ndarray, gt: np.ndarray) -> float:
+    """Orientation error of one predicted grasp ``(5,)`` against the rectangles ``(M, 5)``
+    that it overlaps enough (Jaccard > 0.25, 4.7.3): the smallest orientation difference
+    modulo π among them, in ``[0, π/2]``; NaN when it overlaps none. The grasp is
+    ``"correct"`` exactly when this is under 30° and ``"angle"`` off when it is 30° or more
+    (:func:`grasp_outcome`), so the error spreads those two outcomes over a scale."""
+    if len(gt) == 0:
+        return math.nan
+    p, g = _as_grasps(pred), _as_grasps(gt)
+    overlaps = jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
+    if not overlaps.any():
+        return math.nan
+    return float(angle_difference_rad(p[0, 4], g[overlaps, 4]).min())
+
+
 def is_grasp_correct(pred: np.ndarray, gt: np.ndarray) -> bool:
     """4.7.3: a predicted grasp is correct if some ground-truth rectangle of its object matches."""
     if len(gt) == 0:
