@@ -59,6 +59,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -525,7 +526,7 @@ def angle_error_figure(errors: dict[str, np.ndarray]) -> Figure:
         ax.hist(e, bins=np.arange(0.0, 91.0, 5.0), weights=weights, color="tab:blue")
         ax.axvline(tolerance, color="tab:red", linestyle="--", linewidth=1)
         median = f"median {np.median(e):.1f}°" if e.size else "none overlaps"
-        ax.set_title(f"{title}\nn = {e.size}, {median}", fontsize=8)
+        ax.set_title(f"{textwrap.fill(title, 36)}\nn = {e.size}, {median}", fontsize=8)
         ax.set_xlabel("orientation error (°)")
         ax.set_xlim(0, 90)
     axes[0].set_ylabel("% of top-1 grasps that overlap")
