@@ -36,8 +36,7 @@ from torchvision.ops import box_iou
 from oognet.metrics.rectangle import (
     GRASP_OUTCOMES,
     correct_matrix,
-    grasp_outcome,
-    overlap_angle_error_rad,
+    grasp_outcome_and_angle_error,
 )
 
 BOX_IOU_THRESHOLD = 0.5  # 4.7.3, condition 1
@@ -154,6 +153,22 @@ def _top1_grasps(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
                    np.asarray(g.grasps[j]))
 
 
+def top1_report(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
+                ) -> tuple[dict[str, int], np.ndarray]:
+    """:func:`top1_grasp_outcomes` and :func:`top1_angle_errors_deg` in one pass."""
+    counts = dict.fromkeys(("undetected", *GRASP_OUTCOMES), 0)
+    errors = []
+    for grasp, rects in _top1_grasps(gts, preds):
+        if grasp is None:
+            counts["undetected"] += 1
+            continue
+        outcome, error = grasp_outcome_and_angle_error(grasp, rects)
+        counts[outcome] += 1
+        if not math.isnan(error):
+            errors.append(error)
+    return counts, np.degrees(np.array(errors, dtype=float))
+
+
 def top1_grasp_outcomes(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
                         ) -> dict[str, int]:
     """Per ground-truth object, its top-1 detection (the highest-scoring one of its class with
@@ -161,10 +176,7 @@ def top1_grasp_outcomes(gts: Sequence[GroundTruth], preds: Sequence[Predictions]
     (:func:`oognet.metrics.rectangle.grasp_outcome`): counts of ``"undetected"`` (no such
     detection) and of each of :data:`~oognet.metrics.rectangle.GRASP_OUTCOMES`. They tell a
     grasp that is misplaced or missized from one that is turned wrong."""
-    counts = dict.fromkeys(("undetected", *GRASP_OUTCOMES), 0)
-    for grasp, rects in _top1_grasps(gts, preds):
-        counts["undetected" if grasp is None else grasp_outcome(grasp, rects)] += 1
-    return counts
+    return top1_report(gts, preds)[0]
 
 
 def top1_angle_errors_deg(gts: Sequence[GroundTruth], preds: Sequence[Predictions],
@@ -174,9 +186,7 @@ def top1_angle_errors_deg(gts: Sequence[GroundTruth], preds: Sequence[Prediction
     one per such object. Under 30° they are the ``"correct"`` outcomes of
     :func:`top1_grasp_outcomes`, from 30° the ``"angle"`` ones; their spread tells a grasp
     turned a little too far from one turned across the object."""
-    errors = (overlap_angle_error_rad(grasp, rects) for grasp, rects in _top1_grasps(gts, preds)
-              if grasp is not None)
-    return np.degrees(np.array([e for e in errors if not math.isnan(e)], dtype=float))
+    return top1_report(gts, preds)[1]
 
 
 def top1_grasp_success(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> float:
@@ -227,8 +237,7 @@ def evaluate(gts: Sequence[GroundTruth], preds: Sequence[Predictions]) -> GraspE
     for g in gts:
         for c in np.asarray(g.labels):
             counts[int(c)] = counts.get(int(c), 0) + 1
-    outcomes = top1_grasp_outcomes(gts, preds)
+    outcomes, angle_errors = top1_report(gts, preds)
     return GraspEvaluation(mapg=m, ap_per_class=ap, detection_map=det, detection_ap50=det50,
                            top1_grasp_success=_success_rate(outcomes), n_ground_truth=counts,
-                           top1_outcomes=outcomes,
-                           top1_angle_errors_deg=top1_angle_errors_deg(gts, preds))
+                           top1_outcomes=outcomes, top1_angle_errors_deg=angle_errors)

@@ -107,20 +107,29 @@ def correct_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
 GRASP_OUTCOMES = ("correct", "angle", "overlap", "both")
 
 
+def grasp_outcome_and_angle_error(pred: np.ndarray, gt: np.ndarray) -> tuple[str, float]:
+    """:func:`grasp_outcome` and :func:`overlap_angle_error_rad` of one grasp from one
+    intersection of its polygon with each rectangle."""
+    if len(gt) == 0:
+        return "both", math.nan
+    p, g = _as_grasps(pred), _as_grasps(gt)
+    diff = angle_difference_rad(p[0, 4], g[:, 4])
+    close, overlaps = diff < ANGLE_TOLERANCE_RAD, jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
+    error = float(diff[overlaps].min()) if overlaps.any() else math.nan
+    if (close & overlaps).any():
+        return "correct", error
+    if overlaps.any():
+        return "angle", error
+    return ("overlap" if close.any() else "both"), error
+
+
 def grasp_outcome(pred: np.ndarray, gt: np.ndarray) -> str:
     """Which condition of 4.7.3 one predicted grasp ``(5,)`` fails against its object's
     rectangles ``(M, 5)``: ``"correct"`` (both hold for some rectangle), ``"angle"`` (some
     rectangle overlaps enough, Jaccard > 0.25, but none of those within 30°), ``"overlap"``
     (some rectangle is within 30°, none overlaps enough) or ``"both"`` (no rectangle meets
     either; also for an object without rectangles)."""
-    if len(gt) == 0:
-        return "both"
-    close, overlaps = (c[0] for c in _conditions(pred, gt))
-    if (close & overlaps).any():
-        return "correct"
-    if overlaps.any():
-        return "angle"
-    return "overlap" if close.any() else "both"
+    return grasp_outcome_and_angle_error(pred, gt)[0]
 
 
 def overlap_angle_error_rad(pred: np.ndarray, gt: np.ndarray) -> float:
@@ -129,13 +138,7 @@ def overlap_angle_error_rad(pred: np.ndarray, gt: np.ndarray) -> float:
     modulo π among them, in ``[0, π/2]``; NaN when it overlaps none. The grasp is
     ``"correct"`` exactly when this is under 30° and ``"angle"`` off when it is 30° or more
     (:func:`grasp_outcome`), so the error spreads those two outcomes over a scale."""
-    if len(gt) == 0:
-        return math.nan
-    p, g = _as_grasps(pred), _as_grasps(gt)
-    overlaps = jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
-    if not overlaps.any():
-        return math.nan
-    return float(angle_difference_rad(p[0, 4], g[overlaps, 4]).min())
+    return grasp_outcome_and_angle_error(pred, gt)[1]
 
 
 def is_grasp_correct(pred: np.ndarray, gt: np.ndarray) -> bool:
