@@ -91,17 +91,18 @@ def jaccard_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
 
 
 def _conditions(pred: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two conditions of 4.7.3 for every pair, boolean ``(N, M)`` each: orientation within
-    30°, and Jaccard (eq. 4.18) above 0.25."""
+    """The quantities of 4.7.3's two conditions for every pair, ``(N, M)`` each: the
+    orientation difference modulo π (rad; the condition is < 30°) and whether the Jaccard
+    index (eq. 4.18) is above 0.25."""
     p, g = _as_grasps(pred), _as_grasps(gt)
-    close = angle_difference_rad(p[:, 4][:, None], g[:, 4][None, :]) < ANGLE_TOLERANCE_RAD
-    return close, jaccard_matrix(p, g) > JACCARD_THRESHOLD
+    diff = angle_difference_rad(p[:, 4][:, None], g[:, 4][None, :])
+    return diff, jaccard_matrix(p, g) > JACCARD_THRESHOLD
 
 
 def correct_matrix(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """Boolean ``(N, M)``: does prediction i pass the rectangle metric against ground truth j."""
-    close, overlaps = _conditions(pred, gt)
-    return close & overlaps
+    diff, overlaps = _conditions(pred, gt)
+    return (diff < ANGLE_TOLERANCE_RAD) & overlaps
 
 
 GRASP_OUTCOMES = ("correct", "angle", "overlap", "both")
@@ -112,15 +113,11 @@ def grasp_outcome_and_angle_error(pred: np.ndarray, gt: np.ndarray) -> tuple[str
     intersection of its polygon with each rectangle."""
     if len(gt) == 0:
         return "both", math.nan
-    p, g = _as_grasps(pred), _as_grasps(gt)
-    diff = angle_difference_rad(p[0, 4], g[:, 4])
-    close, overlaps = diff < ANGLE_TOLERANCE_RAD, jaccard_matrix(p, g)[0] > JACCARD_THRESHOLD
-    error = float(diff[overlaps].min()) if overlaps.any() else math.nan
-    if (close & overlaps).any():
-        return "correct", error
+    diff, overlaps = (c[0] for c in _conditions(pred, gt))
     if overlaps.any():
-        return "angle", error
-    return ("overlap" if close.any() else "both"), error
+        error = float(diff[overlaps].min())
+        return ("correct" if error < ANGLE_TOLERANCE_RAD else "angle"), error
+    return ("overlap" if (diff < ANGLE_TOLERANCE_RAD).any() else "both"), math.nan
 
 
 def grasp_outcome(pred: np.ndarray, gt: np.ndarray) -> str:
