@@ -11,7 +11,8 @@ angle_bins: 6          # bins of the half turn for angle_encoding=bins (FCGN's k
 box_head: mlp          # class/box head: mlp (reduced ROI + 2-layer MLP) | resnet (ablation: a
                        # copy of the grasp trunk per ROI); oognet.model.heads
 grasp_output: per_class # 4.4.2: 5·k outputs, one grasp per class | agnostic (ablation: one
-                       # grasp shared by all classes)
+                       # grasp shared by all classes) | cells (ablation: a quality and a grasp
+                       # per cell of the trunk's 7x7 map, the best cell's kept)
 loss:                  # eq. 4.8: L_cls + λ[u>=1] L_box + λ'[u>=1] L_grasp
   box_weight: 1.0      # λ (thesis: 1)
   grasp_weight: 1.0    # λ' (thesis: 1); 0 trains a detector only (ablation)

@@ -98,7 +98,7 @@ def test_program_reproduces_the_eager_model(model, files):
 
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:FutureWarning")
 @pytest.mark.parametrize("ablation", [{"box_head": "resnet"}, {"grasp_output": "agnostic"},
-                                      {"angle_encoding": "bins"}])
+                                      {"angle_encoding": "bins"}, {"grasp_output": "cells"}])
 def test_ablations_export_too(model, tmp_path, ablation):
     torch.manual_seed(0)
     net = oognet(2, backbone="resnet18", pretrained=False, class_names=NAMES, **ablation,

@@ -10,12 +10,24 @@ import math
 import pytest
 import torch
 
-from oognet.model.loss import grasp_loss, oognet_roi_loss, periodic_difference, smooth_l1
-from oognet.model.postprocess import resize_grasps, select_class_grasps
+from oognet.model.loss import (
+    cell_grasp_loss,
+    grasp_loss,
+    oognet_roi_loss,
+    periodic_difference,
+    smooth_l1,
+)
+from oognet.model.postprocess import (
+    best_cell_codes,
+    cell_grasp_codes,
+    resize_grasps,
+    select_class_grasps,
+)
 from oognet.model.targets import (
     GraspCoder,
     angle_bin_centres,
     best_grasp_codes,
+    cell_grasp_targets,
     fit_target_stats,
     nearest_grasps,
     wrap_angle,
@@ -264,3 +276,51 @@ def test_resize_grasps():
     assert torch.allclose(twice, g * torch.tensor([2.0, 2.0, 2.0, 2.0, 1.0]), atol=1e-5)
     squeezed = resize_grasps(g[1:], (50, 60), (25, 120))  # θ = 0: w along x, h along y
     assert torch.allclose(squeezed, torch.tensor([[10.0, 2.5, 12.0, 1.0, 0.0]]), atol=1e-6)
+
+
+def test_cell_targets_take_each_rectangle_inside_the_roi_by_its_cell():
+    """A 70×70 ROI on a 7×7 grid has 10-px cells. Object 0's rectangles at (15, 15) and (18, 12)
+    share cell (1, 1) and the one nearer its centre (15, 15) wins; (65, 35) is cell (3, 6); a
+    rectangle of object 1 and one outside the ROI are nobody's target."""
+    rois = torch.tensor([[0.0, 0.0, 70.0, 70.0]])
+    grasps = torch.tensor([[18.0, 12.0, 5, 2, 0], [15.0, 15.0, 5, 2, 0], [65.0, 35.0, 5, 2, 0],
+                           [45.0, 45.0, 5, 2, 0], [80.0, 10.0, 5, 2, 0]])
+    index, positive = cell_grasp_targets(rois, torch.tensor([0]), grasps,
+                                         torch.tensor([0, 0, 0, 1, 0]), 7)
+    assert index.shape == positive.shape == (1, 49)
+    assert torch.nonzero(positive[0]).squeeze(1).tolist() == [1 * 7 + 1, 3 * 7 + 6]
+    assert index[0, 8].item() == 1 and index[0, 27].item() == 2
+    none, empty = cell_grasp_targets(rois, torch.tensor([0]), torch.zeros(0, 5),
+                                     torch.zeros(0, dtype=torch.int64), 7)
+    assert not empty.any() and none.shape == (1, 49)
+
+
+def test_cell_codes_add_each_cell_centre_to_its_prediction():
+    """A zero map predicts every grasp at its cell's centre: cell (i, j) of S = 2 lies ±¼ ROI
+    sizes from the ROI centre, i.e. ±¼ / std in normalised units; other codes pass through."""
+    maps = torch.zeros(1, 6, 2, 2)
+    maps[0, 0, 1, 0] = 3.0  # quality of row 1, column 0
+    maps[0, 5] = 0.7  # the angle code
+    quality, codes = cell_grasp_codes(maps, torch.tensor([0.5, 0.25]))
+    assert quality.tolist() == [[0.0, 0.0, 3.0, 0.0]]
+    expected_x = torch.tensor([-0.25, 0.25, -0.25, 0.25]) / 0.5
+    expected_y = torch.tensor([-0.25, -0.25, 0.25, 0.25]) / 0.25
+    assert torch.allclose(codes[0, :, 0], expected_x) and torch.allclose(codes[0, :, 1], expected_y)
+    assert torch.allclose(codes[0, :, 4], torch.full((4,), 0.7))
+    assert torch.equal(best_cell_codes(quality, codes), codes[:, 2])
+
+
+def test_cell_grasp_loss_golden_values():
+    """Two cells, one positive: eq. 4.9 on its code (x off by 2: 1.5) plus the qualities'
+    cross-entropy, positives and negatives averaged apart (logits 0: log 2 each)."""
+    quality = torch.zeros(1, 2)
+    codes = torch.zeros(1, 2, 5)
+    codes[0, 0, 0] = 2.0
+    positive = torch.tensor([[True, False]])
+    loss = cell_grasp_loss(quality, codes, torch.zeros(1, 5), positive, angle_period=math.pi)
+    assert loss.item() == pytest.approx(1.5 + 2 * math.log(2), abs=1e-6)
+    sure = cell_grasp_loss(torch.tensor([[20.0, -20.0]]), codes, codes[0, :1], positive,
+                           angle_period=math.pi)
+    assert sure.item() == pytest.approx(0.0, abs=1e-6)
+    with pytest.raises(ValueError, match="positive cell"):
+        cell_grasp_loss(quality, codes, torch.zeros(0, 5), torch.zeros(1, 2, dtype=torch.bool))

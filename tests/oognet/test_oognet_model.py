@@ -166,6 +166,48 @@ def test_agnostic_grasp_output_trains_one_grasp_from_every_class(batch, tmp_path
         small_model(grasp_output="shared")
 
 
+def test_cell_grasp_output_learns_and_decodes_at_the_best_cell(batch, tmp_path: Path):
+    """``grasp_output="cells"``: a quality and a grasp code per cell of the 7×7 trunk map. On
+    fixed ROI features (all but the per-cell layers frozen, the same sampling every step) its
+    grasp loss falls; with the last layer zeroed every cell ties, the first cell wins and each
+    grasp sits at the centre of its box's top-left cell; the choice survives save/load."""
+    rgb, depth, targets = batch
+    model = small_model(grasp_output="cells")
+    heads = model.roi_heads
+    fc = heads.grasp_head.fc
+    assert fc[-1].out_channels == 1 + 5 and heads.cell_output
+    heads.set_target_stats(fit_target_stats(targets, heads.grasp_coder))
+    model.requires_grad_(False)
+    fc.requires_grad_(True)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.eval()
+    optimiser = torch.optim.AdamW(fc.parameters(), lr=1e-3)
+    grasp_losses = []
+    for _ in range(9):
+        torch.manual_seed(1)
+        loss = model(rgb, depth, targets)["loss_grasp"]
+        grasp_losses.append(loss.item())
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    assert grasp_losses[0] > 0 and all(math.isfinite(v) for v in grasp_losses)
+    assert grasp_losses[-1] < 0.5 * grasp_losses[0]
+    loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()
+    assert loaded.config["grasp_output"] == "cells"
+    torch.nn.init.zeros_(loaded.roi_heads.grasp_head.fc[-1].weight)
+    torch.nn.init.zeros_(loaded.roi_heads.grasp_head.fc[-1].bias)
+    loaded.roi_heads.grasp_mean.zero_()
+    with torch.no_grad():
+        out = loaded(rgb, depth)
+    boxes, grasps = torch.cat([d["boxes"] for d in out]), torch.cat([d["grasps"] for d in out])
+    assert grasps.shape[0] > 0 and grasps.shape == (boxes.shape[0], 5)
+    cell = (boxes[:, 2:] - boxes[:, :2]) / 7
+    torch.testing.assert_close(grasps[:, :2], boxes[:, :2] + cell / 2, atol=1e-3, rtol=0)
+    with pytest.raises(ValueError, match="per cell"):
+        small_model(grasp_output="cells", grasp_target="best")
+
+
 def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
     rgb, depth, targets = batch
     model = small_model()

@@ -19,7 +19,7 @@ from hydra.utils import instantiate
 
 from eegnets.config import CONFIGS, compose_run_config
 from oognet.model import OOGNet, load_oognet
-from oognet.model.heads import RoIBoxHead, RoIResNetHead
+from oognet.model.heads import CellGraspHead, RoIBoxHead, RoIResNetHead
 from oognet.training import (
     GraspTrainingData,
     OOGNetModule,
@@ -245,3 +245,5 @@ def test_loss_weights_and_box_head_come_from_the_model_config(toy_root, tmp_path
     assert (thesis.grasp_target, heads.grasp_target) == ("nearest", "best")
     assert (thesis.grasp_head.num_classes, heads.grasp_head.num_classes) == (2, 1)  # 5·k | 5
     assert isinstance(heads.box_head, RoIResNetHead)
+    cells = build_model(_toy_cfg(tmp_path, toy_root, "model.grasp_output=cells").model, names)
+    assert isinstance(cells.roi_heads.grasp_head, CellGraspHead)

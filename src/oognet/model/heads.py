@@ -28,13 +28,14 @@ from torchvision.models.detection.faster_rcnn import TwoMLPHead
 from torchvision.models.detection.roi_heads import RoIHeads
 from torchvision.ops import MultiScaleRoIAlign
 
-from oognet.model.loss import oognet_roi_loss
-from oognet.model.postprocess import select_class_grasps
+from oognet.model.loss import cell_grasp_loss, detection_roi_loss, oognet_roi_loss
+from oognet.model.postprocess import best_cell_codes, cell_grasp_codes, select_class_grasps
 from oognet.model.targets import (
     GRASP_TARGETS,
     GraspCoder,
     TargetStats,
     best_grasp_codes,
+    cell_grasp_targets,
     nearest_grasps,
     object_grasp_mask,
 )
@@ -114,6 +115,33 @@ class GraspHead(nn.Module):
         return self.fc(torch.flatten(self.pool(self.trunk(rois)), 1))
 
 
+class CellGraspHead(nn.Module):
+    """The grasp branch with its three FC layers applied to every cell of the trunk's 7×7 map
+    instead of the pooled vector (1×1 convs; ``grasp_output="cells"``, an ablation): per cell a
+    quality logit and one grasp code, and at inference the grasp of the best cell, as GR-ConvNet
+    keeps the best pixel of its maps. Average pooling leaves one vector per ROI to regress one
+    grasp from; here the cell under a rectangle regresses it (see
+    :func:`oognet.model.targets.cell_grasp_targets`). One grasp for all classes, as ``agnostic``.
+
+    ``(R, C, 14, 14)`` -> trunk ``(R, T, 7, 7)`` -> ``(R, 1 + D, 7, 7)``, read by
+    :func:`oognet.model.postprocess.cell_grasp_codes`.
+    """
+
+    def __init__(self, trunk: nn.Module, trunk_channels: int, code_size: int,
+                 hidden: tuple[int, int] = (1024, 1024), dropout: float = 0.5) -> None:
+        super().__init__()
+        self.trunk = trunk
+        self.fc = nn.Sequential(
+            nn.Conv2d(trunk_channels, hidden[0], 1), nn.ReLU(inplace=True), nn.Dropout(dropout),
+            nn.Conv2d(hidden[0], hidden[1], 1), nn.ReLU(inplace=True), nn.Dropout(dropout),
+            nn.Conv2d(hidden[1], 1 + code_size, 1))
+        self.num_classes = 1
+        self.code_size = code_size
+
+    def forward(self, rois: Tensor) -> Tensor:
+        return self.fc(self.trunk(rois))
+
+
 class GraspDecoder(nn.Module):
     """:meth:`GraspCoder.decode` as a module: codes ``(R, D)`` and ROIs ``(R, 4)`` -> grasps
     ``(R, 5)`` px/rad.
@@ -143,7 +171,8 @@ class OOGNetRoIHeads(RoIHeads):
 
     The grasp branch runs only on foreground ROIs whose object has a grasp in training (its
     loss is zero elsewhere, eq. 4.8) and only on the detections left after NMS at inference,
-    where the predicted class's grasp is decoded relative to the detected box.
+    where the predicted class's grasp (or, with a :class:`CellGraspHead`, the best cell's grasp)
+    is decoded relative to the detected box.
 
     Normalisation statistics of the box and grasp codes (4.4.3) are buffers (``box_mean``,
     ``box_std``, ``grasp_mean``, ``grasp_std``), so checkpoints carry them; set them with
@@ -154,7 +183,7 @@ class OOGNetRoIHeads(RoIHeads):
     """
 
     def __init__(self, box_roi_pool: nn.Module, box_head: nn.Module, box_predictor: nn.Module,
-                 grasp_head: GraspHead, grasp_coder: GraspCoder | None = None,
+                 grasp_head: GraspHead | CellGraspHead, grasp_coder: GraspCoder | None = None,
                  fg_iou_thresh: float = 0.5, bg_iou_thresh: float = 0.5,
                  batch_size_per_image: int = 128, positive_fraction: float = 0.25,
                  score_thresh: float = 0.05, nms_thresh: float = 0.5,
@@ -164,8 +193,9 @@ class OOGNetRoIHeads(RoIHeads):
         super().__init__(box_roi_pool, box_head, box_predictor, fg_iou_thresh, bg_iou_thresh,
                          batch_size_per_image, positive_fraction, (1.0, 1.0, 1.0, 1.0),
                          score_thresh, nms_thresh, detections_per_img)
-        if not isinstance(grasp_head, GraspHead):
-            raise TypeError(f"grasp_head must be a GraspHead, got {type(grasp_head).__name__}")
+        if not isinstance(grasp_head, GraspHead | CellGraspHead):
+            raise TypeError(f"grasp_head must be a GraspHead or CellGraspHead, got "
+                            f"{type(grasp_head).__name__}")
         self.grasp_coder = grasp_coder or GraspCoder()
         if grasp_head.code_size != self.grasp_coder.code_size:
             raise ValueError(f"grasp_head outputs {grasp_head.code_size} codes per class but the "
@@ -178,6 +208,10 @@ class OOGNetRoIHeads(RoIHeads):
         if grasp_target not in GRASP_TARGETS:
             raise ValueError(f"grasp_target must be one of {GRASP_TARGETS}, got {grasp_target!r}")
         self.grasp_target = grasp_target  # which rectangle a ROI regresses (oognet.model.targets)
+        self.cell_output = isinstance(grasp_head, CellGraspHead)
+        if self.cell_output and grasp_target != "nearest":
+            raise ValueError(f"the cell grasp output has a target per cell (nearest its centre); "
+                             f"grasp_target={grasp_target!r} applies to one grasp per ROI")
         d = self.grasp_coder.code_size
         self.register_buffer("box_mean", torch.zeros(4))
         self.register_buffer("box_std", torch.tensor(DEFAULT_BOX_STD))
@@ -235,6 +269,13 @@ class OOGNetRoIHeads(RoIHeads):
             proposals, targets)
         pooled = self.box_roi_pool(features, proposals, image_shapes)  # (R, C, 14, 14)
         class_logits, box_regression = self.box_predictor(self.box_head(pooled))
+        box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
+        all_labels = torch.cat(labels)
+        if self.cell_output:
+            return {**detection_roi_loss(class_logits, box_regression, all_labels, box_targets,
+                                         self.box_weight),
+                    "loss_grasp": self._cell_grasp_loss(pooled, proposals, matched_idxs, labels,
+                                                        targets) / all_labels.shape[0]}
         d = self.grasp_coder.code_size
         grasp_rois, candidates, masks, offset = [], [], [], 0
         for rois, objects, lab, t in zip(proposals, matched_idxs, labels, targets, strict=True):
@@ -248,7 +289,6 @@ class OOGNetRoIHeads(RoIHeads):
             grasp_rois.append(fg[keep] + offset)
             offset += rois.shape[0]
         idx = torch.cat(grasp_rois)
-        all_labels = torch.cat(labels)
         grasp_regression = (self.grasp_head(pooled[idx]) if idx.numel()
                             else pooled.new_zeros((0, d * self.grasp_head.num_classes)))
         # The target of each ROI among its candidates, judged by its own class's prediction.
@@ -258,10 +298,44 @@ class OOGNetRoIHeads(RoIHeads):
         bins = self.grasp_coder.angle_bins
         grasp_targets = torch.cat([best_grasp_codes(p, c, m, period, bins)
                                    for p, c, m in zip(preds, candidates, masks, strict=True)])
-        box_targets = (torch.cat(box_targets) - self.box_mean) / self.box_std
         return oognet_roi_loss(class_logits, box_regression, grasp_regression, all_labels,
                                box_targets, grasp_targets, idx, period,
                                self.box_weight, self.grasp_weight, bins)
+
+    def _cell_grasp_loss(self, pooled: Tensor, proposals: list[Tensor],
+                         matched_idxs: list[Tensor], labels: list[Tensor],
+                         targets: list[dict[str, Tensor]]) -> Tensor:
+        """λ' times the sum over ROIs of the cell output's L_grasp
+        (:func:`oognet.model.loss.cell_grasp_loss`), on the foreground ROIs with at least one
+        of their object's rectangles inside; ``pooled`` ``(R, C, 14, 14)`` all sampled ROIs."""
+        rows, boxes, cands, offset = [], [], [], 0
+        for rois, objects, lab, t in zip(proposals, matched_idxs, labels, targets, strict=True):
+            fg = torch.nonzero(lab >= 1).squeeze(1)
+            fg = fg[object_grasp_mask(objects[fg], t["grasp_object"]).any(dim=1)]
+            rows.append(fg + offset)
+            boxes.append(rois[fg])
+            cands.append((objects[fg], t["grasps"], t["grasp_object"]))
+            offset += rois.shape[0]
+        idx = torch.cat(rows)
+        if idx.numel() == 0:
+            return pooled.new_zeros(())
+        quality, codes = cell_grasp_codes(self.grasp_head(pooled[idx]), self.grasp_std[:2])
+        s = int(round(quality.shape[1] ** 0.5))
+        positives, grasp_targets = [], []
+        for rois, (objects, grasps, grasp_object) in zip(boxes, cands, strict=True):
+            index, positive = cell_grasp_targets(rois, objects, grasps, grasp_object, s)
+            roi_of = torch.nonzero(positive)[:, 0]
+            raw = self.grasp_coder.encode(grasps[index[positive]].to(rois.dtype), rois[roi_of])
+            grasp_targets.append((raw - self.grasp_mean) / self.grasp_std)
+            positives.append(positive)
+        positive = torch.cat(positives)
+        keep = positive.any(dim=1)  # a loose ROI may hold none of its object's centres
+        if not bool(keep.any()):
+            return pooled.new_zeros(())
+        loss = cell_grasp_loss(quality[keep], codes[keep], torch.cat(grasp_targets),
+                               positive[keep], self._angle_period(),
+                               self.grasp_coder.angle_bins)
+        return self.grasp_weight * loss.sum()
 
     def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
                 image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:
@@ -275,9 +349,12 @@ class OOGNetRoIHeads(RoIHeads):
         detections = torch.cat(boxes)
         d = self.grasp_head.code_size  # = the coder's (checked in __init__)
         if detections.shape[0]:
-            codes = select_class_grasps(
-                self.grasp_head(self.box_roi_pool(features, boxes, image_shapes)),
-                torch.cat(labels), d)
+            out = self.grasp_head(self.box_roi_pool(features, boxes, image_shapes))
+            if self.cell_output:
+                quality, cell_codes = cell_grasp_codes(out, self.grasp_std[:2])
+                codes = best_cell_codes(quality, cell_codes)
+            else:
+                codes = select_class_grasps(out, torch.cat(labels), d)
             grasps = self.grasp_decoder(codes * self.grasp_std + self.grasp_mean, detections)
         else:
             grasps = detections.new_zeros((0, 5))

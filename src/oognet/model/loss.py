@@ -1,7 +1,8 @@
 """OOGNet's joint ROI loss (thesis 4.4.3, eqs. 4.8-4.11) as free functions over tensors.
 
 Shapes: ``R`` sampled ROIs of the batch, ``F`` ROIs that went through the grasp branch, ``K``
-object classes (labels ``0..K``, 0 = background), ``D`` grasp code size (5 or 6).
+object classes (labels ``0..K``, 0 = background), ``D`` grasp code size (5, 6 or 4 + 2B), ``S²``
+cells of the cell output's grid, ``P`` positive cells.
 
 All regression inputs are in normalised units (zero mean, unit variance, 4.4.3). Per ROI the
 loss is eq. 4.8; the returned terms are each summed over ROIs and divided by ``R``, so their
@@ -65,6 +66,20 @@ def _binned_grasp_loss(pred: Tensor, target: Tensor, b: int) -> Tensor:
     return position + bin_score + offset
 
 
+def detection_roi_loss(class_logits: Tensor, box_regression: Tensor, labels: Tensor,
+                       box_targets: Tensor, box_weight: float = 1.0) -> dict[str, Tensor]:
+    """The first two terms of eq. 4.8, L_cls + λ[u ≥ 1] L_box, averaged over the R ROIs; inputs
+    as in :func:`oognet_roi_loss`. Returns ``loss_classifier`` and ``loss_box_reg``."""
+    n = labels.shape[0]
+    if n == 0:
+        raise ValueError("the ROI loss needs at least one ROI")
+    loss_cls = F.cross_entropy(class_logits, labels)  # L_cls = -log p_u, mean over ROIs
+    fg_idx = torch.nonzero(labels >= 1).squeeze(1)  # eq. 4.11
+    box = box_regression.reshape(n, -1, 4)[fg_idx, labels[fg_idx]]  # t_u
+    loss_box = box_loss(box, box_targets[fg_idx]).sum() / n
+    return {"loss_classifier": loss_cls, "loss_box_reg": box_weight * loss_box}
+
+
 def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regression: Tensor,
                     labels: Tensor, box_targets: Tensor, grasp_targets: Tensor,
                     grasp_rois: Tensor, angle_period: float | None = None,
@@ -82,18 +97,35 @@ def oognet_roi_loss(class_logits: Tensor, box_regression: Tensor, grasp_regressi
 
     Returns ``loss_classifier``, ``loss_box_reg`` and ``loss_grasp`` (scalars).
     """
-    n = labels.shape[0]
-    if n == 0:
-        raise ValueError("oognet_roi_loss needs at least one ROI")
-    loss_cls = F.cross_entropy(class_logits, labels)  # L_cls = -log p_u, mean over ROIs
-    fg = labels >= 1  # eq. 4.11
-    fg_idx = torch.nonzero(fg).squeeze(1)
-    box = box_regression.reshape(n, -1, 4)[fg_idx, labels[fg_idx]]  # t_u
-    loss_box = box_loss(box, box_targets[fg_idx]).sum() / n
+    losses = detection_roi_loss(class_logits, box_regression, labels, box_targets, box_weight)
     g_labels = labels[grasp_rois]
     g_fg = torch.nonzero(g_labels >= 1).squeeze(1)  # eq. 4.11 for the grasp term
     pred = select_class_grasps(grasp_regression[g_fg], g_labels[g_fg], grasp_targets.shape[1])
     loss_grasp = grasp_loss(pred, grasp_targets[g_fg], angle_period,
-                            angle_bins).sum() / n  # G_u, eq. 4.9
-    return {"loss_classifier": loss_cls, "loss_box_reg": box_weight * loss_box,
-            "loss_grasp": grasp_weight * loss_grasp}
+                            angle_bins).sum() / labels.shape[0]  # G_u, eq. 4.9
+    return {**losses, "loss_grasp": grasp_weight * loss_grasp}
+
+
+def cell_grasp_loss(quality: Tensor, codes: Tensor, targets: Tensor, positive: Tensor,
+                    angle_period: float | None = None, angle_bins: int = 0) -> Tensor:
+    """L_grasp per ROI of the cell output (``grasp_output="cells"``, an ablation), ``(F,)``.
+
+    ``quality`` ``(F, S²)`` logits and ``codes`` ``(F, S², D)`` normalised ROI-relative codes
+    (:func:`oognet.model.postprocess.cell_grasp_codes`); ``positive`` ``(F, S²)`` marks the
+    cells that hold one of the object's rectangles (at least one per ROI) and ``targets``
+    ``(P, D)`` their codes, in the order of ``codes[positive]``. The term is eq. 4.9 on each
+    positive cell's code, averaged over the ROI's positive cells, plus the binary cross-entropy
+    of the qualities (1 on positive cells, 0 elsewhere), averaged over the positive and over the
+    negative cells separately: a ROI has a few positives among S² cells, and equal weight keeps
+    them from being drowned. ``angle_period`` and ``angle_bins`` as in :func:`grasp_loss`.
+    """
+    pos = positive.to(quality.dtype)
+    n_pos = pos.sum(dim=1)
+    if not bool((n_pos > 0).all()):
+        raise ValueError("cell_grasp_loss needs at least one positive cell per ROI")
+    rows = torch.nonzero(positive)[:, 0]
+    regression = quality.new_zeros(quality.shape[0]).index_add(
+        0, rows, grasp_loss(codes[positive], targets, angle_period, angle_bins)) / n_pos
+    bce = F.binary_cross_entropy_with_logits(quality, pos, reduction="none")
+    n_neg = (1 - pos).sum(dim=1).clamp(min=1)
+    return regression + (bce * pos).sum(dim=1) / n_pos + (bce * (1 - pos)).sum(dim=1) / n_neg

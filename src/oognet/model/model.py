@@ -32,6 +32,7 @@ from torchvision.ops import FrozenBatchNorm2d
 
 from oognet.model.backbone import TwoStreamBackbone, build_backbone
 from oognet.model.heads import (
+    CellGraspHead,
     GraspHead,
     OOGNetRoIHeads,
     RoIBoxHead,
@@ -47,7 +48,8 @@ IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 NORM_LAYERS = {"frozen_bn": FrozenBatchNorm2d, "bn": nn.BatchNorm2d}
 BOX_HEADS = ("mlp", "resnet")  # see oognet.model.heads
-GRASP_OUTPUTS = ("per_class", "agnostic")  # 4.4.2: 5·k outputs | one grasp (ablation)
+# 4.4.2: 5·k outputs | one grasp (ablation) | one grasp per cell of the 7×7 map (ablation)
+GRASP_OUTPUTS = ("per_class", "agnostic", "cells")
 TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
 
 # Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
@@ -195,7 +197,9 @@ def oognet(num_classes: int, backbone: str = "resnet101",
     ``grasp_target``: which of an object's rectangles a ROI regresses, ``"nearest"`` (default)
     or ``"best"`` (ablation), see :mod:`oognet.model.targets`.
     ``grasp_output``: ``"per_class"`` (5·k outputs, one grasp per class, 4.4.2; default) or
-    ``"agnostic"`` (5 outputs shared by all classes; ablation, see :class:`GraspHead`).
+    ``"agnostic"`` (5 outputs shared by all classes; ablation, see :class:`GraspHead`) or
+    ``"cells"`` (a quality and a grasp per cell of the trunk's 7×7 map, the best cell's grasp
+    kept, shared by all classes; ablation, see :class:`CellGraspHead`).
     ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``, or
     ``stream_stride=4``: streams ending at stride 4, an ablation, see
     :mod:`oognet.model.backbone`).
@@ -233,9 +237,11 @@ def oognet(num_classes: int, backbone: str = "resnet101",
                                opts["box_representation"]) if box_head == "mlp"
                     else RoIResNetHead(copy.deepcopy(trunk), trunk_channels))
     box_predictor = FastRCNNPredictor(roi_box_head.out_channels, num_classes + 1)
-    grasp_blocks = num_classes if grasp_output == "per_class" else 1
-    grasp_head = GraspHead(trunk, trunk_channels, grasp_blocks, coder.code_size,
-                           tuple(opts["grasp_hidden"]))
+    hidden = tuple(opts["grasp_hidden"])
+    grasp_head = (CellGraspHead(trunk, trunk_channels, coder.code_size, hidden)
+                  if grasp_output == "cells" else
+                  GraspHead(trunk, trunk_channels, num_classes if grasp_output == "per_class"
+                            else 1, coder.code_size, hidden))
     mlp_head = (roi_box_head,) if box_head == "mlp" else ()  # a resnet head keeps its start
     for new in (rpn.head, *mlp_head, box_predictor, grasp_head.fc):
         init_new_layers_(new)

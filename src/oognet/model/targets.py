@@ -36,6 +36,10 @@ the target ``g``; two rules are offered (``grasp_target``):
   i.e. L_grasp = min over the object's rectangles g of eq. 4.9 (:func:`best_grasp_codes`). A
   prediction counts as correct when it matches any of the object's rectangles (4.7.3), and this
   loss asks for exactly that, instead of one rectangle chosen by geometry.
+
+The cell output (``grasp_output="cells"``, ablation) has no single target: each cell of the
+grasp trunk's 7 × 7 map regresses the object's rectangle whose centre falls in it
+(:func:`cell_grasp_targets`).
 """
 
 from __future__ import annotations
@@ -162,6 +166,37 @@ def nearest_grasps(rois: Tensor, objects: Tensor, grasps: Tensor,
     dist = dist.masked_fill(~same, math.inf)
     best = dist.argmin(dim=1)
     return grasps[best].to(rois.dtype), same.any(dim=1)
+
+
+def cell_grasp_targets(rois: Tensor, objects: Tensor, grasps: Tensor, grasp_object: Tensor,
+                       cells: int) -> tuple[Tensor, Tensor]:
+    """The rectangle each cell of an ``S × S`` grid over each ROI regresses, for the cell output
+    (``grasp_output="cells"``, :class:`oognet.model.heads.CellGraspHead`): of the matched
+    object's rectangles whose centre falls in the cell, the one nearest the cell's centre (in
+    cell units). Unlike the one target of :func:`nearest_grasps`, every rectangle of the object
+    inside the ROI is some cell's target, as every rectangle marks GR-ConvNet's maps.
+
+    ``rois`` ``(R, 4)``, ``objects`` ``(R,)``, ``grasps`` ``(G, 5)`` and ``grasp_object`` ``(G,)``
+    as in :func:`nearest_grasps`; ``cells`` is ``S``. Returns the grasp index ``(R, S²)`` (cell
+    ``i·S + j`` is row ``i``, column ``j``; 0 where not positive) and ``positive`` ``(R, S²)``.
+    """
+    r, g, s = rois.shape[0], grasps.shape[0], cells
+    if g == 0:
+        return (torch.zeros((r, s * s), dtype=torch.int64, device=rois.device),
+                torch.zeros((r, s * s), dtype=torch.bool, device=rois.device))
+    centres = grasps[:, :2].to(rois.dtype)
+    size = (rois[:, 2:] - rois[:, :2])[:, None]  # (R, 1, 2)
+    where = (centres[None] - rois[:, None, :2]) / size * s  # (R, G, 2) in cells
+    cell = torch.floor(where)
+    inside = ((cell >= 0) & (cell < s)).all(dim=2) & object_grasp_mask(objects, grasp_object)
+    dist = ((where - cell - 0.5) ** 2).sum(dim=2).masked_fill(~inside, math.inf)
+    flat = (cell[..., 1] * s + cell[..., 0]).clamp(0, s * s - 1).long()  # (R, G)
+    cost = rois.new_full((r, s * s, g), math.inf)
+    cost[torch.arange(r, device=rois.device)[:, None], flat,
+         torch.arange(g, device=rois.device)[None, :]] = dist
+    best_cost, best = cost.min(dim=2)
+    positive = torch.isfinite(best_cost)
+    return best.masked_fill(~positive, 0), positive
 
 
 def object_grasp_mask(objects: Tensor, grasp_object: Tensor) -> Tensor:
