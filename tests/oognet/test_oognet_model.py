@@ -166,6 +166,31 @@ def test_agnostic_grasp_output_trains_one_grasp_from_every_class(batch, tmp_path
         small_model(grasp_output="shared")
 
 
+def grasp_losses_on_fixed_features(model: OOGNet, rgb: list[torch.Tensor],
+                                   depth: list[torch.Tensor],
+                                   targets: list[dict[str, torch.Tensor]],
+                                   steps: int = 9) -> list[float]:
+    """The grasp loss over ``steps`` AdamW steps of the grasp head's last layers only (``fc``),
+    everything else frozen, batch norm in eval and the same seed every step (the same proposals,
+    ROI sample and dropout masks), so only those layers can lower it."""
+    fc = model.roi_heads.grasp_head.fc
+    model.requires_grad_(False)
+    fc.requires_grad_(True)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.eval()
+    optimiser = torch.optim.AdamW(fc.parameters(), lr=1e-3)
+    losses = []
+    for _ in range(steps):
+        torch.manual_seed(1)
+        loss = model(rgb, depth, targets)["loss_grasp"]
+        losses.append(loss.item())
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    return losses
+
+
 def test_cell_grasp_output_learns_and_decodes_at_the_best_cell(batch, tmp_path: Path):
     """``grasp_output="cells"``: a quality and a grasp code per cell of the 7×7 trunk map. On
     fixed ROI features (all but the per-cell layers frozen, the same sampling every step) its
@@ -177,20 +202,7 @@ def test_cell_grasp_output_learns_and_decodes_at_the_best_cell(batch, tmp_path: 
     fc = heads.grasp_head.fc
     assert fc[-1].out_channels == 1 + 5 and heads.cell_output
     heads.set_target_stats(fit_target_stats(targets, heads.grasp_coder))
-    model.requires_grad_(False)
-    fc.requires_grad_(True)
-    for m in model.modules():
-        if isinstance(m, torch.nn.BatchNorm2d):
-            m.eval()
-    optimiser = torch.optim.AdamW(fc.parameters(), lr=1e-3)
-    grasp_losses = []
-    for _ in range(9):
-        torch.manual_seed(1)
-        loss = model(rgb, depth, targets)["loss_grasp"]
-        grasp_losses.append(loss.item())
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
+    grasp_losses = grasp_losses_on_fixed_features(model, rgb, depth, targets)
     assert grasp_losses[0] > 0 and all(math.isfinite(v) for v in grasp_losses)
     assert grasp_losses[-1] < 0.5 * grasp_losses[0]
     loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()
@@ -253,20 +265,7 @@ def test_angle_bins_output_trains_detects_and_survives_save_load(batch, tmp_path
     assert fc[-1].out_features == (4 + 2 * 4) * 2
     model.roi_heads.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
     assert torch.equal(model.roi_heads.grasp_std[4:], torch.ones(8))
-    model.requires_grad_(False)
-    fc.requires_grad_(True)
-    for m in model.modules():
-        if isinstance(m, torch.nn.BatchNorm2d):
-            m.eval()
-    optimiser = torch.optim.AdamW(fc.parameters(), lr=1e-3)
-    grasp_losses = []
-    for _ in range(9):
-        torch.manual_seed(1)  # the same proposals, ROI sample and dropout masks every step
-        loss = model(rgb, depth, targets)["loss_grasp"]
-        grasp_losses.append(loss.item())
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
+    grasp_losses = grasp_losses_on_fixed_features(model, rgb, depth, targets)
     assert grasp_losses[0] > 0 and all(math.isfinite(v) for v in grasp_losses)
     assert grasp_losses[-1] < 0.25 * grasp_losses[0]
     loaded = load_oognet(save_oognet(model, tmp_path / "m.pt")).eval()

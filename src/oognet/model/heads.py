@@ -319,8 +319,9 @@ class OOGNetRoIHeads(RoIHeads):
         idx = torch.cat(rows)
         if idx.numel() == 0:
             return pooled.new_zeros(())
-        quality, codes = cell_grasp_codes(self.grasp_head(pooled[idx]), self.grasp_std[:2])
-        s = int(round(quality.shape[1] ** 0.5))
+        maps = self.grasp_head(pooled[idx])  # (F, 1 + D, S, S)
+        quality, codes = cell_grasp_codes(maps, self.grasp_std[:2])
+        s = maps.shape[-1]
         positives, grasp_targets = [], []
         for rois, (objects, grasps, grasp_object) in zip(boxes, cands, strict=True):
             index, positive = cell_grasp_targets(rois, objects, grasps, grasp_object, s)
