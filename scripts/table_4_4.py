@@ -17,6 +17,9 @@ with, capped by ``data.max_train_images``), with the same augmentation (4.6.2), 
 and number of passes over the data (OOGNet's RPN epochs + end-to-end epochs), hence the same
 number of optimiser steps. Faster R-CNN trains with OOGNet's optimiser and schedule
 (``model.optimizer``), GR-ConvNet and FCGN with Adam at 1e-3 (GR-ConvNet's optimiser).
+``--detector-lr A B ...`` gives Faster R-CNN learning rates of its own: each is trained and
+the one with the best box AP50 on OOGNet's validation images is kept (never the test images),
+so that a recipe tuned for OOGNet does not handicap the baseline.
 GR-ConvNet uses the class-balanced form of its loss unless ``--grconvnet-loss paper``: with
 the paper's pixel mean it predicts no grasp at all on our scenes (see its module).
 OOGNet keeps its best epoch by validation mAPg (``oognet.training``); the baselines keep
@@ -81,7 +84,7 @@ from oognet.baselines.fcgn import FCGN
 from oognet.baselines.grconvnet import GRConvNet
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.data.visualize import save_figure
-from oognet.metrics.mapg import GraspEvaluation, Predictions, evaluate
+from oognet.metrics.mapg import GraspEvaluation, Predictions, coco_detection_map, evaluate
 from oognet.metrics.rectangle import ANGLE_TOLERANCE_RAD, GRASP_OUTCOMES
 from oognet.model import load_oognet
 from oognet.training import (
@@ -205,6 +208,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                     help="shorter image side in px for every model (OOGNet, Faster R-CNN and "
                          "the dense grasp models' square input); default: the profile's "
                          "(cpu 128, full 224 as in 4.4.1). Anchors stay the profile's")
+    ap.add_argument("--detector-lr", nargs="+", type=float, metavar="LR",
+                    help="Faster R-CNN's learning rate(s), OOGNet's optimiser otherwise; of "
+                         "several, the best by validation box AP50 is kept (default: "
+                         "OOGNet's model.optimizer.lr)")
     ap.add_argument("--override", nargs="*", default=[],
                     help="extra Hydra overrides of OOGNet's config (the budget follows them)")
     ap.add_argument("--no-progress", action="store_true")
@@ -475,6 +482,17 @@ def markdown(rows: list[dict[str, Any]], budget: str) -> str:
             f"of those in angle (under 30° = correct).\n")
 
 
+def detector_note(selection: dict[str, Any] | None) -> str:
+    """A sentence for the table's footnote on how Faster R-CNN's learning rate was set."""
+    if selection is None:
+        return ""
+    if selection["val_box_ap50"] is None:
+        return f" Faster R-CNN learning rate {selection['lr']:g}."
+    tried = ", ".join(f"{lr} ({ap:.1f} %)" for lr, ap in selection["val_box_ap50"].items())
+    return (f" Faster R-CNN learning rate {selection['lr']:g}, the best validation box AP50 "
+            f"of {tried}.")
+
+
 def figure_panels(samples: Sequence[Sample], names: dict[int, str],
                   preds: dict[str, list[Predictions]], titles: dict[str, str]) -> list[dict]:
     """Panels for :func:`oognet.data.visualize.save_figure`: per scene the ground truth, then
@@ -546,6 +564,7 @@ class Run:
     overrides: list[str]
     cfg: Any  # OOGNet's composed run config
     train_set: GraspDataset
+    val_set: GraspDataset  # OOGNet's checkpoint-selection images, for --detector-lr
     test_set: GraspDataset
     class_names: list[str]
     epochs: int
@@ -595,15 +614,17 @@ def prepare(args: argparse.Namespace, started: datetime) -> Run:
               f"{'tiny' if args.tiny else args.profile}, {profile.input_size} px inputs, "
               f"{'ImageNet' if pretrained else 'random'} initialisation, device {args.device}.")
     return Run(args, profile, pretrained, out, args.checkpoint_dir or out / "checkpoints", root,
-               overrides, cfg, data.train_set, data.test_set, data.class_names(), epochs,
+               overrides, cfg, data.train_set, data.val_set, data.test_set, data.class_names(),
+               epochs,
                batch_size, steps, budget)
 
 
-def detector_recipe(cfg: Any) -> dict[str, Any]:
+def detector_recipe(cfg: Any, lr: float | None = None) -> dict[str, Any]:
     """Faster R-CNN trains with OOGNet's own optimiser and schedule (``model.optimizer``):
-    the two are the same kind of two-stage detector, so one recipe keeps them comparable."""
+    the two are the same kind of two-stage detector, so one recipe keeps them comparable.
+    ``lr`` replaces the learning rate (``--detector-lr``)."""
     opt = cfg.model.optimizer
-    return {"optimizer": str(opt.get("name", "sgd")), "lr": float(opt.lr),
+    return {"optimizer": str(opt.get("name", "sgd")), "lr": float(opt.lr if lr is None else lr),
             "momentum": float(opt.momentum), "weight_decay": float(opt.weight_decay),
             "warmup_steps": int(opt.get("warmup_iters", 0)),
             "lr_step_steps": int(opt.lr_step_iters), "lr_gamma": float(opt.lr_gamma)}
@@ -627,12 +648,14 @@ def networks_run(row: TableRow, run: Run, trained: dict[str, Trained]) -> str:
 
 
 def train_models(run: Run, rows: Sequence[TableRow]
-                 ) -> tuple[dict[str, Trained], dict[str, Any] | None]:
-    """Every model the rows need, trained on the shared budget or loaded; OOGNet's run row."""
+                 ) -> tuple[dict[str, Trained], dict[str, Any] | None, dict[str, Any] | None]:
+    """Every model the rows need, trained on the shared budget or loaded; OOGNet's run row;
+    the detector's learning rate and how it was chosen (``None`` without a combined row)."""
     args, p, device = run.args, run.profile, run.device
     progress = not args.no_progress
     trained: dict[str, Trained] = {}
     oognet_row = None
+    selection = None
 
     def pre(backbone: str) -> dict[str, Any]:
         return {"pretrained": run.pretrained,
@@ -646,14 +669,20 @@ def train_models(run: Run, rows: Sequence[TableRow]
     if any(r.kind != "oognet" for r in rows):
         kw = {"num_classes": len(run.class_names), "backbone": p.detector_backbone,
               **pre(p.detector_backbone), **p.detector_overrides}
-        recipe = detector_recipe(run.cfg)
-        trained["detector"] = load_or_train(
-            run.ckpt_dir / "detector.pt",
-            {**run.base_spec, "model": "faster_rcnn", **kw, "optimizer": recipe},
-            lambda: faster_rcnn(**kw),
-            lambda m: train_detector(m, run.train_set, run.epochs, batch_size=run.batch_size,
-                                     seed=args.seed, num_workers=run.num_workers,
-                                     progress=progress, **recipe), device)
+        rates = args.detector_lr or [None]
+        candidates = {}
+        for lr in rates:
+            recipe = detector_recipe(run.cfg, lr)
+            name = "detector.pt" if len(rates) == 1 else f"detector_lr{recipe['lr']:g}.pt"
+            candidates[recipe["lr"]] = load_or_train(
+                run.ckpt_dir / name,
+                {**run.base_spec, "model": "faster_rcnn", **kw, "optimizer": recipe},
+                lambda: faster_rcnn(**kw),
+                lambda m, r=recipe: train_detector(
+                    m, run.train_set, run.epochs, batch_size=run.batch_size, seed=args.seed,
+                    num_workers=run.num_workers, progress=progress, **r), device)
+        trained["detector"], selection = select_detector(candidates, run.val_set)
+        selection["given"] = args.detector_lr  # None: OOGNet's recipe
     for r in rows:
         key = model_key(r, p)
         if key in trained:
@@ -679,7 +708,34 @@ def train_models(run: Run, rows: Sequence[TableRow]
                     o for o in run.overrides if not o.startswith(("trainer=", "trainer."))]},
                 run.cfg,
                 run.out / "oognet", device)
-    return trained, oognet_row
+    return trained, oognet_row, selection
+
+
+def validation_box_ap50(detector: nn.Module, dataset: GraspDataset) -> float:
+    """Box AP@.5 (pycocotools, grasps ignored) of ``detector`` on ``dataset``, in [0, 1]."""
+    samples = held_out_samples(dataset)
+    preds = []
+    for s in samples:
+        det = {k: v.cpu().numpy() for k, v in detect(detector, [s])[0].items()}
+        preds.append(Predictions(boxes=det["boxes"], labels=det["labels"], scores=det["scores"],
+                                 grasps=np.zeros((len(det["boxes"]), 5))))
+    return coco_detection_map([ground_truth_of(s) for s in samples], preds)[1]
+
+
+def select_detector(candidates: dict[float, Trained], val_set: GraspDataset
+                    ) -> tuple[Trained, dict[str, Any]]:
+    """The detector of the best validation box AP50 among those of several learning rates
+    (the first on ties) and the record of the choice; a single candidate is taken as is."""
+    if len(candidates) == 1:
+        lr, only = next(iter(candidates.items()))
+        return only, {"lr": lr, "val_box_ap50": None}
+    ap50 = {lr: validation_box_ap50(t.model, val_set) for lr, t in candidates.items()}
+    best = max(ap50, key=lambda lr: ap50[lr])
+    listed = ", ".join(f"lr {lr:g}: {_pct(a):.1f} %" for lr, a in ap50.items())
+    print(f"Faster R-CNN, validation box AP50 ({len(val_set)} images): {listed}; "
+          f"keeping lr {best:g}")
+    return candidates[best], {"lr": best, "val_box_ap50": {f"{lr:g}": _pct(a)
+                                                           for lr, a in ap50.items()}}
 
 
 def score_models(run: Run, rows: Sequence[TableRow], trained: dict[str, Trained],
@@ -720,7 +776,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     run = prepare(args, started)
     print(run.budget)
     selected = [r for r in ROWS if r.key in args.rows]
-    trained, oognet_row = train_models(run, selected)
+    trained, oognet_row, selection = train_models(run, selected)
     samples = held_out_samples(run.test_set)
     scored = score_models(run, selected, trained, samples)
 
@@ -740,7 +796,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                      "train_s": round(trained[key].train_s + detector_s, 1),
                      "loaded": trained[key].loaded, "n_test": len(samples),
                      "input_size": run.profile.input_size, "device": run.device})
-    table = markdown(rows, run.budget)
+    table = markdown(rows, run.budget + detector_note(selection))
     print("\n" + table)
 
     out = run.out
@@ -771,6 +827,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         "pretrained": run.pretrained, "grasp_score_threshold": GRASP_SCORE_THRESHOLD,
         "oognet_overrides": run.overrides, "oognet_run": oognet_row,
         "checkpoint_dir": str(run.ckpt_dir), "device": run.device,
+        "detector_lr": selection,
         "num_threads": args.num_threads,
         "fps": {"images": min(run.profile.fps_images, len(samples)),
                 "warmup": run.profile.fps_warmup, "batch": 1},

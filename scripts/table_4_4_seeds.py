@@ -8,8 +8,9 @@ within each run (OOGNet minus the best combined baseline scored by the same invo
 Each RUN is a folder written by ``table_4_4.py`` (``table_4_4.csv``, ``settings.json``). The
 runs must agree on what makes their rows comparable: profile, input size, training budget
 (optimiser steps, epochs, batch, number of training images), initialisation, the association
-threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the dataset's
-SHA-256 where recorded, and the rows scored; their seeds must differ. Otherwise the script
+threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the
+learning rates Faster R-CNN was given (``--detector-lr``), the dataset's SHA-256 where
+recorded, and the rows scored; their seeds must differ. Otherwise the script
 stops and names the field and the folders. Package versions and CPU may differ between runs
 (a seed fixes a run on one machine only, see the README): the summary lists them.
 
@@ -136,6 +137,8 @@ def check_comparable(runs: Sequence[Run]) -> None:
           for name in SHARED_SETTINGS),
         ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
          lambda r: _comparable_overrides(r.settings)),
+        ("Faster R-CNN learning rates given (settings.json 'detector_lr')",
+         lambda r: (r.settings.get("detector_lr") or {}).get("given")),
         ("number of training images (settings.json 'train_ids')",
          lambda r: _n_train(r.settings)),
         ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),

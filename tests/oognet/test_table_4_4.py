@@ -39,7 +39,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     root = boxes_dataset(tmp_path / "boxes", n_images=6)
     ckpt = tmp_path / "ckpt"
     args = ["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt), "--no-progress",
-            "--num-threads", "1", "--device", "cpu"]
+            "--num-threads", "1", "--device", "cpu", "--detector-lr", "0.002", "0.001"]
     rows = table.main([*args, "--out", str(tmp_path / "run1")])
     out = tmp_path / "run1"
     for name in ("table_4_4.csv", "table_4_4.md", "settings.json", "predictions.png",
@@ -74,7 +74,12 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     assert settings["code"] == table.code_version()
     assert settings["dataset_sha256"] == hashlib.sha256(
         (root / "annotations.json").read_bytes()).hexdigest()
-    for name in ("detector.pt", "grconvnet.pt", "oognet.pt", "oognet.json"):
+    chosen = settings["detector_lr"]  # one detector per rate, the better on validation kept
+    assert chosen["given"] == [0.002, 0.001] and chosen["lr"] in (0.002, 0.001)
+    assert set(chosen["val_box_ap50"]) == {"0.002", "0.001"}
+    assert f"Faster R-CNN learning rate {chosen['lr']:g}, the best validation" in printed
+    for name in ("detector_lr0.002.pt", "detector_lr0.001.pt", "grconvnet.pt", "oognet.pt",
+                 "oognet.json"):
         assert (ckpt / name).is_file(), name
 
     shown = [a for a in args if a != "--no-progress"]  # progress bars change nothing trained
@@ -95,6 +100,46 @@ def test_checkpoint_trained_otherwise_is_refused(tmp_path):
     assert loaded.loaded and loaded.history == [1.0]
     with pytest.raises(ValueError, match=r"m\.pt was trained with other settings \(lr\)"):
         table.load_or_train(path, {"seed": 0, "lr": 0.2}, build, lambda m: [], "cpu")
+
+
+class _ReplayDetector(torch.nn.Module):
+    """Returns, call by call, the boxes it was given (one image per call), shifted by
+    ``shift`` px: 0 gives box AP50 1, a shift beyond the boxes' size gives 0."""
+
+    def __init__(self, targets: list[dict], shift: float) -> None:
+        super().__init__()
+        self.anchor = torch.nn.Parameter(torch.zeros(1))  # for the device lookup
+        self.targets, self.shift, self.calls = targets, shift, 0
+
+    def forward(self, images):
+        t = self.targets[self.calls % len(self.targets)]
+        self.calls += 1
+        return [{"boxes": t["boxes"] + self.shift, "labels": t["labels"],
+                 "scores": torch.ones(len(t["labels"]))}]
+
+
+def test_detector_learning_rate_is_chosen_on_validation_box_ap50(tmp_path, boxes_dataset):
+    table = _table_module()
+    from oognet.data.dataset import GraspDataset
+
+    val = GraspDataset(boxes_dataset(tmp_path / "boxes", n_images=4))
+    targets = [val[i]["target"] for i in range(len(val))]
+    blind = table.Trained(_ReplayDetector(targets, shift=500.0), 1.0, False, [1.0])
+    exact = table.Trained(_ReplayDetector(targets, shift=0.0), 2.0, False, [1.0])
+    assert table.validation_box_ap50(exact.model, val) == pytest.approx(1.0)
+    assert table.validation_box_ap50(blind.model, val) == pytest.approx(0.0)
+    chosen, record = table.select_detector({1e-3: blind, 3e-4: exact}, val)
+    assert chosen is exact and record["lr"] == 3e-4
+    assert record["val_box_ap50"] == {"0.001": pytest.approx(0.0),
+                                      "0.0003": pytest.approx(100.0)}
+    assert "rate 0.0003, the best validation box AP50 of 0.001 (0.0 %), 0.0003 (100.0 %)" in (
+        table.detector_note(record))
+    only, record = table.select_detector({1e-3: blind}, val)  # nothing to choose from
+    assert only is blind and record == {"lr": 1e-3, "val_box_ap50": None}
+    assert table.detector_note(record) == " Faster R-CNN learning rate 0.001."
+    recipe = table.detector_recipe(table.compose_run_config(["experiment=oognet_cpu"],
+                                                            tmp_path / "cfg"), 3e-4)
+    assert recipe["lr"] == 3e-4 and recipe["optimizer"] == "adamw"
 
 
 def test_input_size_reaches_every_model():

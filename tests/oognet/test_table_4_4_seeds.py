@@ -93,6 +93,9 @@ def test_describe_of_one_value_has_no_spread():
     ({"oognet_overrides": ["experiment=oognet_cpu", "model.box_head=mlp"]},
      "OOGNet's overrides"),
     ({"dataset_sha256": "cd" * 32}, "different datasets"),
+    ({"detector_lr": {"lr": 3e-4, "given": [1e-3, 3e-4], "val_box_ap50": {"0.001": 40.0,
+                                                                      "0.0003": 55.0}}},
+     "Faster R-CNN learning rates given"),
 ])
 def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, named):
     seeds = _seeds_module()
