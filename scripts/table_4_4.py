@@ -40,13 +40,13 @@ both FCGN backbones are ResNet-18, so the ResNet-50 and ResNet-101 rows of one m
 the same model (trained, scored and timed once).
 
 Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.csv``,
-``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, package versions, CPU,
-the code's commit, the SHA-256 of the annotations), ``predictions.png`` (a few held-out scenes
-per model), ``angle_errors.png`` (per model, the orientation errors of the top-1 grasps that
-overlap a rectangle of their object), ``oognet/`` (OOGNet's run folder) and, unless
-``--checkpoint-dir`` names another folder, ``checkpoints/``. A checkpoint there is loaded
-instead of training when it was trained with the same settings; otherwise the script stops
-and names it.
+``table_4_4.md``, ``settings.json`` (seed, profile, budget, image ids, package versions, CPU
+and its vector kernels, the code's commit, SHA-256s of the annotations and of the images),
+``predictions.png`` (a few held-out scenes per model), ``angle_errors.png`` (per model, the
+orientation errors of the top-1 grasps that overlap a rectangle of their object), ``oognet/``
+(OOGNet's run folder) and, unless ``--checkpoint-dir`` names another folder,
+``checkpoints/``. A checkpoint there is loaded instead of training when it was trained with
+the same settings; otherwise the script stops and names it.
 """
 
 from __future__ import annotations
@@ -426,14 +426,31 @@ def code_version(repo: Path = ROOT) -> str:
     return f"{head}+uncommitted changes" if dirty else head
 
 
-def cpu_model() -> str:
-    """The CPU's model name from /proc/cpuinfo (Linux), else what :mod:`platform` knows."""
-    cpuinfo = Path("/proc/cpuinfo")
+def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU's model name, family and model from ``cpuinfo`` (Linux; else what
+    :mod:`platform` knows) and the vector instructions torch's CPU kernels use: one model name
+    covers generations whose kernels sum in other orders (e.g. "AMD EPYC", AVX2 or AVX512)."""
+    fields: dict[str, str] = {}
     if cpuinfo.is_file():
         for line in cpuinfo.read_text(errors="replace").splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
+            key, _, value = line.partition(":")
+            fields.setdefault(key.strip(), value.strip())
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    generation = (f"family {fields['cpu family']}, model {fields['model']}; "
+                  if "cpu family" in fields and "model" in fields else "")
+    return f"{name} ({generation}torch kernels {torch.backends.cpu.get_cpu_capability()})"
+
+
+def images_sha256(root: Path) -> str:
+    """One SHA-256 over the names and bytes of every file in the dataset's ``rgb/`` and
+    ``depth/`` folders, in sorted order: whether two runs saw the same pixels, which the
+    annotations' hash does not say."""
+    digest = hashlib.sha256()
+    for path in sorted(p for sub in ("rgb", "depth") for p in (root / sub).glob("*")
+                       if p.is_file()):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
 
 
 def file_sha256(path: Path) -> str:
@@ -833,7 +850,8 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                 "warmup": run.profile.fps_warmup, "batch": 1},
         "train_loss": {k: t.history for k, t in trained.items()},
         "versions": package_versions(), "machine": cpu_model(), "code": code_version(),
-        "dataset_sha256": file_sha256(run.root / "annotations.json"), "budget": run.budget,
+        "dataset_sha256": file_sha256(run.root / "annotations.json"),
+        "images_sha256": images_sha256(run.root), "budget": run.budget,
     }
     atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(f"outputs: {out}")

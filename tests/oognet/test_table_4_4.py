@@ -74,6 +74,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     assert settings["code"] == table.code_version()
     assert settings["dataset_sha256"] == hashlib.sha256(
         (root / "annotations.json").read_bytes()).hexdigest()
+    assert settings["images_sha256"] == table.images_sha256(root)
     chosen = settings["detector_lr"]  # one detector per rate, the better on validation kept
     assert chosen["given"] == [0.002, 0.001] and chosen["lr"] in (0.002, 0.001)
     assert set(chosen["val_box_ap50"]) == {"0.002", "0.001"}
@@ -178,6 +179,30 @@ def test_code_version_names_the_commit_and_uncommitted_changes(tmp_path):
     assert table.code_version(repo) == head
     (repo / "f.txt").write_text("b")
     assert table.code_version(repo) == f"{head}+uncommitted changes"
+
+
+def test_cpu_model_names_generation_and_kernels(tmp_path):
+    table = _table_module()
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\n"
+                    "model name\t: AMD EPYC\nprocessor\t: 1\nmodel name\t: other\n")
+    kernels = torch.backends.cpu.get_cpu_capability()
+    assert table.cpu_model(info) == f"AMD EPYC (family 25, model 17; torch kernels {kernels})"
+    assert table.cpu_model(tmp_path / "absent").endswith(f"(torch kernels {kernels})")
+
+
+def test_images_hash_follows_pixels_not_annotations(tmp_path, boxes_dataset):
+    table = _table_module()
+    root = boxes_dataset(tmp_path / "boxes", n_images=2)
+    first = table.images_sha256(root)
+    assert len(first) == 64 and table.images_sha256(root) == first
+    (root / "annotations.json").write_text((root / "annotations.json").read_text() + " ")
+    assert table.images_sha256(root) == first
+    image = sorted((root / "rgb").iterdir())[0]
+    data = bytearray(image.read_bytes())
+    data[-1] ^= 1
+    image.write_bytes(bytes(data))
+    assert table.images_sha256(root) != first
 
 
 def test_package_versions_name_what_is_missing(monkeypatch):
