@@ -632,8 +632,7 @@ def prepare(args: argparse.Namespace, started: datetime) -> Run:
               f"{'ImageNet' if pretrained else 'random'} initialisation, device {args.device}.")
     return Run(args, profile, pretrained, out, args.checkpoint_dir or out / "checkpoints", root,
                overrides, cfg, data.train_set, data.val_set, data.test_set, data.class_names(),
-               epochs,
-               batch_size, steps, budget)
+               epochs, batch_size, steps, budget)
 
 
 def detector_recipe(cfg: Any, lr: float | None = None) -> dict[str, Any]:
@@ -728,9 +727,8 @@ def train_models(run: Run, rows: Sequence[TableRow]
     return trained, oognet_row, selection
 
 
-def validation_box_ap50(detector: nn.Module, dataset: GraspDataset) -> float:
-    """Box AP@.5 (pycocotools, grasps ignored) of ``detector`` on ``dataset``, in [0, 1]."""
-    samples = held_out_samples(dataset)
+def validation_box_ap50(detector: nn.Module, samples: Sequence[Sample]) -> float:
+    """Box AP@.5 (pycocotools, grasps ignored) of ``detector`` on ``samples``, in [0, 1]."""
     preds = []
     for s in samples:
         det = {k: v.cpu().numpy() for k, v in detect(detector, [s])[0].items()}
@@ -746,7 +744,8 @@ def select_detector(candidates: dict[float, Trained], val_set: GraspDataset
     if len(candidates) == 1:
         lr, only = next(iter(candidates.items()))
         return only, {"lr": lr, "val_box_ap50": None}
-    ap50 = {lr: validation_box_ap50(t.model, val_set) for lr, t in candidates.items()}
+    samples = held_out_samples(val_set)  # read once for all candidates
+    ap50 = {lr: validation_box_ap50(t.model, samples) for lr, t in candidates.items()}
     best = max(ap50, key=lambda lr: ap50[lr])
     listed = ", ".join(f"lr {lr:g}: {_pct(a):.1f} %" for lr, a in ap50.items())
     print(f"Faster R-CNN, validation box AP50 ({len(val_set)} images): {listed}; "

@@ -127,8 +127,9 @@ def test_detector_learning_rate_is_chosen_on_validation_box_ap50(tmp_path, boxes
     targets = [val[i]["target"] for i in range(len(val))]
     blind = table.Trained(_ReplayDetector(targets, shift=500.0), 1.0, False, [1.0])
     exact = table.Trained(_ReplayDetector(targets, shift=0.0), 2.0, False, [1.0])
-    assert table.validation_box_ap50(exact.model, val) == pytest.approx(1.0)
-    assert table.validation_box_ap50(blind.model, val) == pytest.approx(0.0)
+    samples = table.held_out_samples(val)
+    assert table.validation_box_ap50(exact.model, samples) == pytest.approx(1.0)
+    assert table.validation_box_ap50(blind.model, samples) == pytest.approx(0.0)
     chosen, record = table.select_detector({1e-3: blind, 3e-4: exact}, val)
     assert chosen is exact and record["lr"] == 3e-4
     assert record["val_box_ap50"] == {"0.001": pytest.approx(0.0),
