@@ -11,8 +11,9 @@ runs must agree on what makes their rows comparable: profile, input size, traini
 threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the
 learning rates Faster R-CNN was given (``--detector-lr``), the dataset's SHA-256 where
 recorded, and the rows scored; their seeds must differ. Otherwise the script
-stops and names the field and the folders. Package versions and CPU may differ between runs
-(a seed fixes a run on one machine only, see the README): the summary lists them.
+stops and names the field and the folders. Package versions, CPU and the rendered images'
+bytes may differ between runs (a seed fixes a run on one machine only, see the README): the
+summary lists them.
 
 A seed changes the train/test split as well as the initialisation, so the paired
 difference, not the spread of one row, is what says whether OOGNet is ahead; with a handful
@@ -245,8 +246,21 @@ def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
     machines = {str(r.settings.get("machine")) for r in runs}
     same = "the same in every run" if len(versions) == 1 else "differ between runs"
     out += ["", f"Package versions of the scoring invocations: {same}; CPU: "
-            f"{', '.join(sorted(machines))}.", ""]
+            f"{', '.join(sorted(machines))}; {images_line(runs)}", ""]
     return "\n".join(out)
+
+
+def images_line(runs: Sequence[Run]) -> str:
+    """Whether the runs saw the same image bytes (settings.json 'images_sha256'; the same
+    annotations can come with different renders on different CPUs), per seed when not."""
+    hashes = {r.seed: r.settings.get("images_sha256") for r in runs}
+    if set(hashes.values()) == {None}:
+        return "rendered images (SHA-256): not recorded."
+    if len(set(hashes.values())) == 1:
+        return "rendered images (SHA-256): the same in every run."
+    listed = ", ".join(f"seed {s}: {h[:8] if h else 'not recorded'}"
+                       for s, h in sorted(hashes.items()))
+    return f"rendered images (SHA-256) differ between runs: {listed}."
 
 
 def plot(runs: Sequence[Run], path: Path) -> None:

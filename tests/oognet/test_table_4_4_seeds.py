@@ -79,6 +79,21 @@ def test_statistics_and_paired_differences_match_hand_computation(tmp_path, caps
     assert (tmp_path / "out" / "table_4_4_seeds.png").stat().st_size > 0
     assert (tmp_path / "out" / "table_4_4_seeds.md").read_text() == text
     assert text in capsys.readouterr().out
+    assert "rendered images (SHA-256): not recorded." in text
+
+
+def test_images_hashes_are_listed_per_seed_only_when_they_differ(tmp_path):
+    seeds = _seeds_module()
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0, images_sha256="12" * 32)
+    b = _write_run(tmp_path / "b", 1, 11.0, 12.0, images_sha256="12" * 32)
+    same = seeds.main([str(a), str(b), "--out", str(tmp_path / "same")])
+    assert "rendered images (SHA-256): the same in every run." in same
+    c = _write_run(tmp_path / "c", 2, 11.0, 12.0, images_sha256="34" * 32)
+    differ = seeds.main([str(a), str(c), "--out", str(tmp_path / "differ")])
+    assert "differ between runs: seed 0: 12121212, seed 2: 34343434." in differ
+    d = _write_run(tmp_path / "d", 3, 11.0, 12.0)
+    partly = seeds.main([str(a), str(d), "--out", str(tmp_path / "partly")])
+    assert "differ between runs: seed 0: 12121212, seed 3: not recorded." in partly
 
 
 def test_describe_of_one_value_has_no_spread():
