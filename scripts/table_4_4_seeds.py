@@ -9,11 +9,12 @@ Each RUN is a folder written by ``table_4_4.py`` (``table_4_4.csv``, ``settings.
 runs must agree on what makes their rows comparable: profile, input size, training budget
 (optimiser steps, epochs, batch, number of training images), initialisation, the association
 threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the
-learning rates Faster R-CNN was given (``--detector-lr``), the dataset's SHA-256 where
-recorded, and the rows scored; their seeds must differ. Otherwise the script
-stops and names the field and the folders. Package versions, CPU and the rendered images'
-bytes may differ between runs (a seed fixes a run on one machine only, see the README): the
-summary lists them.
+learning rate Faster R-CNN trained at (OOGNet's recipe, or the rate kept from
+``--detector-lr``, whether given alone or chosen on validation from several: the rate, not
+how it was found, makes the detector), the dataset's SHA-256 where recorded, and the rows
+scored; their seeds must differ. Otherwise the script stops and names the field and the
+folders. Package versions, CPU and the rendered images' bytes may differ between runs (a seed
+fixes a run on one machine only, see the README): the summary lists them.
 
 A seed changes the train/test split as well as the initialisation, so the paired
 difference, not the spread of one row, is what says whether OOGNet is ahead; with a handful
@@ -123,6 +124,28 @@ def _n_train(settings: dict[str, Any]) -> int:
     return len(settings.get("train_ids", []))
 
 
+def detector_rate(settings: dict[str, Any]) -> float | str:
+    """The learning rate Faster R-CNN trained at: the rate kept from ``--detector-lr`` (given
+    alone, or chosen on validation among several), or OOGNet's recipe without that option
+    (also for records written before the field existed)."""
+    record = settings.get("detector_lr") or {}
+    return float(record["lr"]) if record.get("given") else "OOGNet's recipe"
+
+
+def detector_line(runs: Sequence[Run]) -> str:
+    """The detector's learning rate (equal in all runs) and how each run came by it."""
+    rate = detector_rate(runs[0].settings)
+    if isinstance(rate, str):
+        return f"Faster R-CNN learning rate: {rate} in every run."
+
+    def how(given: Sequence[float]) -> str:
+        listed = ", ".join(f"{g:g}" for g in given)
+        return "given" if len(given) == 1 else f"kept on validation from {listed}"
+
+    each = "; ".join(f"seed {r.seed}: {how(r.settings['detector_lr']['given'])}" for r in runs)
+    return f"Faster R-CNN learning rate: {rate:g} in every run ({each})."
+
+
 def check_comparable(runs: Sequence[Run]) -> None:
     """Stop with the field and folders at fault unless the runs differ only in their seed."""
     if len(runs) < 2:
@@ -138,8 +161,8 @@ def check_comparable(runs: Sequence[Run]) -> None:
           for name in SHARED_SETTINGS),
         ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
          lambda r: _comparable_overrides(r.settings)),
-        ("Faster R-CNN learning rates given (settings.json 'detector_lr')",
-         lambda r: (r.settings.get("detector_lr") or {}).get("given")),
+        ("Faster R-CNN learning rate (settings.json 'detector_lr')",
+         lambda r: detector_rate(r.settings)),
         ("number of training images (settings.json 'train_ids')",
          lambda r: _n_train(r.settings)),
         ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),
@@ -237,6 +260,7 @@ def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
         out += ["", f"OOGNet minus the best baseline of the same run (mAPg points): {each}; "
                 f"mean {np.mean(diffs):+.1f}, 95 % t-interval [{low:+.1f}, {high:+.1f}]; "
                 f"OOGNet ahead in {ahead} of {len(pairs)} seeds."]
+    out += ["", detector_line(runs)]
     loaded = [f"seed {r.seed}: {', '.join(v['algorithm'] for v in r.rows.values() if v['loaded'])}"
               for r in runs if any(v["loaded"] for v in r.rows.values())]
     if loaded:

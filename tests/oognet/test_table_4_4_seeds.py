@@ -80,6 +80,7 @@ def test_statistics_and_paired_differences_match_hand_computation(tmp_path, caps
     assert (tmp_path / "out" / "table_4_4_seeds.md").read_text() == text
     assert text in capsys.readouterr().out
     assert "rendered images (SHA-256): not recorded." in text
+    assert "Faster R-CNN learning rate: OOGNet's recipe in every run." in text
 
 
 def test_images_hashes_are_listed_per_seed_only_when_they_differ(tmp_path):
@@ -110,7 +111,7 @@ def test_describe_of_one_value_has_no_spread():
     ({"dataset_sha256": "cd" * 32}, "different datasets"),
     ({"detector_lr": {"lr": 3e-4, "given": [1e-3, 3e-4], "val_box_ap50": {"0.001": 40.0,
                                                                       "0.0003": 55.0}}},
-     "Faster R-CNN learning rates given"),
+     "Faster R-CNN learning rate"),
 ])
 def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, named):
     seeds = _seeds_module()
@@ -120,6 +121,22 @@ def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, na
         seeds.main([str(a), str(b), "--out", str(tmp_path / "out")])
     assert str(b) in str(err.value)
     assert not (tmp_path / "out").exists()  # nothing written for a refused comparison
+
+
+def test_the_detector_rate_kept_counts_not_how_it_was_found(tmp_path):
+    seeds = _seeds_module()
+    grid = {"lr": 3e-4, "given": [1e-3, 3e-4, 1e-4],
+            "val_box_ap50": {"0.001": 30.0, "0.0003": 60.0, "0.0001": 50.0}}
+    given = _write_run(tmp_path / "a", 0, 10.0, 12.0,
+                       detector_lr={"lr": 3e-4, "given": [3e-4], "val_box_ap50": None})
+    chosen = _write_run(tmp_path / "b", 1, 11.0, 12.0, detector_lr=grid)
+    text = seeds.main([str(given), str(chosen), "--out", str(tmp_path / "out")])
+    assert ("Faster R-CNN learning rate: 0.0003 in every run (seed 0: given; seed 1: kept on "
+            "validation from 0.001, 0.0003, 0.0001).") in text
+    other = _write_run(tmp_path / "c", 2, 11.0, 12.0, detector_lr={**grid, "lr": 1e-3})
+    with pytest.raises(ValueError, match="Faster R-CNN learning rate") as err:
+        seeds.main([str(given), str(other), "--out", str(tmp_path / "refused")])
+    assert "0.0003" in str(err.value) and "0.001" in str(err.value) and str(other) in str(err.value)
 
 
 def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
