@@ -19,7 +19,9 @@ number of optimiser steps. Faster R-CNN trains with OOGNet's optimiser and sched
 (``model.optimizer``), GR-ConvNet and FCGN with Adam at 1e-3 (GR-ConvNet's optimiser).
 ``--detector-lr A B ...`` gives Faster R-CNN learning rates of its own: each is trained and
 the one with the best box AP50 on OOGNet's validation images is kept (never the test images),
-so that a recipe tuned for OOGNet does not handicap the baseline.
+so that a recipe tuned for OOGNet does not handicap the baseline. ``--oognet-lr A B ...``
+does the same for OOGNet (``model.optimizer.lr``): one run per rate, the one whose kept
+checkpoint has the best mAPg on the same validation images is scored.
 GR-ConvNet uses the class-balanced form of its loss unless ``--grconvnet-loss paper``: with
 the paper's pixel mean it predicts no grasp at all on our scenes (see its module).
 OOGNet keeps its best epoch by validation mAPg (``oognet.training``); the baselines keep
@@ -44,9 +46,10 @@ Writes into ``--out`` (default ``outputs/table_4_4/<date_time>``): ``table_4_4.c
 and its vector kernels, the code's commit, SHA-256s of the annotations and of the images),
 ``predictions.png`` (a few held-out scenes per model), ``angle_errors.png`` (per model, the
 orientation errors of the top-1 grasps that overlap a rectangle of their object), ``oognet/``
-(OOGNet's run folder) and, unless ``--checkpoint-dir`` names another folder,
-``checkpoints/``. A checkpoint there is loaded instead of training when it was trained with
-the same settings; otherwise the script stops and names it.
+(OOGNet's run folder; ``oognet_lr<rate>/``, one per rate, with several ``--oognet-lr``)
+and, unless ``--checkpoint-dir`` names another folder, ``checkpoints/``. A checkpoint there
+is loaded instead of training when it was trained with the same settings; otherwise the
+script stops and names it.
 """
 
 from __future__ import annotations
@@ -98,6 +101,9 @@ from oognet.training import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
+OOGNET_LR = "model.optimizer.lr"  # the Hydra key --oognet-lr sets
+# Validation scores a learning rate is chosen by: record field -> what it holds (select_rate).
+VALIDATION_METRICS = {"val_box_ap50": "box AP50", "val_mapg": "mAPg"}
 FIGURE_SCORE = 0.5  # detections drawn in predictions.png
 FIGURE_FALLBACK = 3  # drawn instead when none reaches FIGURE_SCORE
 OUTCOMES = (*GRASP_OUTCOMES, "undetected")  # columns top1_<outcome> (oognet.metrics.mapg)
@@ -212,6 +218,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                     help="Faster R-CNN's learning rate(s), OOGNet's optimiser otherwise; of "
                          "several, the best by validation box AP50 is kept (default: "
                          "OOGNet's model.optimizer.lr)")
+    ap.add_argument("--oognet-lr", nargs="+", type=float, metavar="LR",
+                    help="OOGNet's learning rate(s) (model.optimizer.lr); of several, the run "
+                         "with the best validation mAPg is kept. Faster R-CNN keeps the "
+                         "config's rate unless --detector-lr (default: the config's)")
     ap.add_argument("--override", nargs="*", default=[],
                     help="extra Hydra overrides of OOGNet's config (the budget follows them)")
     ap.add_argument("--no-progress", action="store_true")
@@ -328,12 +338,12 @@ def load_or_train(path: Path, spec: dict[str, Any], build: Callable[[], nn.Modul
     return Trained(model.eval(), train_s, False, history)
 
 
-def load_or_train_oognet(ckpt_dir: Path, spec: dict[str, Any], cfg: Any, run_dir: Path,
-                         device: str) -> tuple[Trained, dict[str, Any] | None]:
-    """OOGNet from ``ckpt_dir/oognet.pt`` (with its settings in ``oognet.json``), or trained
+def load_or_train_oognet(ckpt_dir: Path, name: str, spec: dict[str, Any], cfg: Any,
+                         run_dir: Path, device: str) -> tuple[Trained, dict[str, Any] | None]:
+    """OOGNet from ``ckpt_dir/<name>.pt`` (with its settings in ``<name>.json``), or trained
     by ``run_grasp_experiment`` in ``run_dir`` and copied there; with the run's metrics row."""
     spec = _plain(spec)
-    path, meta_path = ckpt_dir / "oognet.pt", ckpt_dir / "oognet.json"
+    path, meta_path = ckpt_dir / f"{name}.pt", ckpt_dir / f"{name}.json"
     if path.is_file() and meta_path.is_file():
         meta = json.loads(meta_path.read_text())
         _check_spec(path, meta["spec"], spec)
@@ -499,15 +509,17 @@ def markdown(rows: list[dict[str, Any]], budget: str) -> str:
             f"of those in angle (under 30° = correct).\n")
 
 
-def detector_note(selection: dict[str, Any] | None) -> str:
-    """A sentence for the table's footnote on how Faster R-CNN's learning rate was set."""
+def rate_note(name: str, selection: dict[str, Any] | None) -> str:
+    """A sentence for the table's footnote on how model ``name``'s learning rate was set
+    (``selection`` as ``select_rate`` records it)."""
     if selection is None:
         return ""
-    if selection["val_box_ap50"] is None:
-        return f" Faster R-CNN learning rate {selection['lr']:g}."
-    tried = ", ".join(f"{lr} ({ap:.1f} %)" for lr, ap in selection["val_box_ap50"].items())
-    return (f" Faster R-CNN learning rate {selection['lr']:g}, the best validation box AP50 "
-            f"of {tried}.")
+    key = next(k for k in VALIDATION_METRICS if k in selection)
+    if selection[key] is None:
+        return f" {name} learning rate {selection['lr']:g}."
+    tried = ", ".join(f"{lr} ({v:.1f} %)" for lr, v in selection[key].items())
+    return (f" {name} learning rate {selection['lr']:g}, the best validation "
+            f"{VALIDATION_METRICS[key]} of {tried}.")
 
 
 def figure_panels(samples: Sequence[Sample], names: dict[int, str],
@@ -581,7 +593,7 @@ class Run:
     overrides: list[str]
     cfg: Any  # OOGNet's composed run config
     train_set: GraspDataset
-    val_set: GraspDataset  # OOGNet's checkpoint-selection images, for --detector-lr
+    val_set: GraspDataset  # OOGNet's checkpoint-selection images, for --detector/oognet-lr
     test_set: GraspDataset
     class_names: list[str]
     epochs: int
@@ -610,6 +622,9 @@ def prepare(args: argparse.Namespace, started: datetime) -> Run:
     """Profile, dataset, OOGNet's config and the training budget every model gets."""
     profile = with_input_size(PROFILES["tiny" if args.tiny else args.profile], args.input_size)
     pretrained = profile.pretrained if args.pretrained is None else args.pretrained
+    if args.oognet_lr and any(o.lstrip("+").startswith(f"{OOGNET_LR}=") for o in args.override):
+        raise ValueError(f"--oognet-lr and --override {OOGNET_LR}=... both set OOGNet's "
+                         f"learning rate; give one of them")
     out = args.out or ROOT / "outputs" / "table_4_4" / started.strftime("%Y-%m-%d_%H-%M-%S")
     root = resolve_root(args, profile, out)
     overrides = oognet_overrides(args, profile, root, pretrained)
@@ -663,14 +678,50 @@ def networks_run(row: TableRow, run: Run, trained: dict[str, Trained]) -> str:
     return f"Faster R-CNN {p.detector_backbone} + {grasp}"
 
 
+@dataclass
+class OOGNetRun:
+    """The OOGNet kept for the table: its metrics row (``None`` when loaded), the record of
+    its learning rate (``select_rate``) and the Hydra overrides it trained with."""
+
+    row: dict[str, Any] | None
+    selection: dict[str, Any]
+    overrides: list[str]
+
+
+def train_oognet(run: Run) -> tuple[Trained, OOGNetRun]:
+    """OOGNet at each ``--oognet-lr`` (or at its config's rate), trained or loaded, and the
+    one of the best validation mAPg among several."""
+    rates = run.args.oognet_lr or [None]
+    candidates: dict[float, Trained] = {}
+    runs: dict[float, OOGNetRun] = {}
+    for lr in rates:
+        name = "oognet" if len(rates) == 1 else f"oognet_lr{lr:g}"
+        overrides = run.overrides if lr is None else [*run.overrides, f"{OOGNET_LR}={lr:g}"]
+        # Composed just before training: the config resolves its output folder lazily.
+        cfg = run.cfg if lr is None else compose_run_config(overrides, run.out / name)
+        spec = {**run.base_spec, "overrides": [  # how it trained (trainer) is no matter
+            o for o in overrides if not o.startswith(("trainer=", "trainer."))]}
+        rate = float(cfg.model.optimizer.lr)
+        candidates[rate], row = load_or_train_oognet(run.ckpt_dir, name, spec, cfg,
+                                                     run.out / name, run.device)
+        runs[rate] = OOGNetRun(row, {}, overrides)
+    kept, selection = select_rate(
+        "OOGNet", candidates, run.val_set, "val_mapg",
+        lambda model, samples: validation_mapg(model, samples, run.device))
+    chosen = runs[selection["lr"]]
+    chosen.selection = {**selection, "given": run.args.oognet_lr}  # None: the config's rate
+    return kept, chosen
+
+
 def train_models(run: Run, rows: Sequence[TableRow]
-                 ) -> tuple[dict[str, Trained], dict[str, Any] | None, dict[str, Any] | None]:
-    """Every model the rows need, trained on the shared budget or loaded; OOGNet's run row;
-    the detector's learning rate and how it was chosen (``None`` without a combined row)."""
+                 ) -> tuple[dict[str, Trained], OOGNetRun | None, dict[str, Any] | None]:
+    """Every model the rows need, trained on the shared budget or loaded; the OOGNet kept
+    (``None`` without its row); the detector's learning rate and how it was chosen (``None``
+    without a combined row)."""
     args, p, device = run.args, run.profile, run.device
     progress = not args.no_progress
     trained: dict[str, Trained] = {}
-    oognet_row = None
+    oognet = None
     selection = None
 
     def pre(backbone: str) -> dict[str, Any]:
@@ -697,7 +748,8 @@ def train_models(run: Run, rows: Sequence[TableRow]
                 lambda m, r=recipe: train_detector(
                     m, run.train_set, run.epochs, batch_size=run.batch_size, seed=args.seed,
                     num_workers=run.num_workers, progress=progress, **r), device)
-        trained["detector"], selection = select_detector(candidates, run.val_set)
+        trained["detector"], selection = select_rate("Faster R-CNN", candidates, run.val_set,
+                                                     "val_box_ap50", validation_box_ap50)
         selection["given"] = args.detector_lr  # None: OOGNet's recipe
     for r in rows:
         key = model_key(r, p)
@@ -719,12 +771,8 @@ def train_models(run: Run, rows: Sequence[TableRow]
                                          {**grasp_spec, "model": "fcgn", **kw},
                                          lambda kw=kw: FCGN(**kw), dense(r), device)
         else:
-            trained[key], oognet_row = load_or_train_oognet(
-                run.ckpt_dir, {**run.base_spec, "overrides": [  # how it trained is no matter
-                    o for o in run.overrides if not o.startswith(("trainer=", "trainer."))]},
-                run.cfg,
-                run.out / "oognet", device)
-    return trained, oognet_row, selection
+            trained[key], oognet = train_oognet(run)
+    return trained, oognet, selection
 
 
 def validation_box_ap50(detector: nn.Module, samples: Sequence[Sample]) -> float:
@@ -737,21 +785,29 @@ def validation_box_ap50(detector: nn.Module, samples: Sequence[Sample]) -> float
     return coco_detection_map([ground_truth_of(s) for s in samples], preds)[1]
 
 
-def select_detector(candidates: dict[float, Trained], val_set: GraspDataset
-                    ) -> tuple[Trained, dict[str, Any]]:
-    """The detector of the best validation box AP50 among those of several learning rates
-    (the first on ties) and the record of the choice; a single candidate is taken as is."""
+def validation_mapg(model: nn.Module, samples: Sequence[Sample], device: str) -> float:
+    """mAPg (4.7.3) of OOGNet ``model`` on ``samples``, in [0, 1]."""
+    infer = oognet_infer(model, device)
+    return evaluate([ground_truth_of(s) for s in samples], [infer(s) for s in samples]).mapg
+
+
+def select_rate(name: str, candidates: dict[float, Trained], val_set: GraspDataset,
+                key: str, score: Callable[[nn.Module, Sequence[Sample]], float]
+                ) -> tuple[Trained, dict[str, Any]]:
+    """Of models ``name`` trained at several learning rates, the one of the best ``score``
+    (in [0, 1]; ``key`` of VALIDATION_METRICS names it) on the validation images (the first
+    on ties), and the record of the choice: ``{"lr", key: {rate: %}}``, ``key: None`` for a
+    single candidate, which is taken as is."""
     if len(candidates) == 1:
         lr, only = next(iter(candidates.items()))
-        return only, {"lr": lr, "val_box_ap50": None}
+        return only, {"lr": lr, key: None}
     samples = held_out_samples(val_set)  # read once for all candidates
-    ap50 = {lr: validation_box_ap50(t.model, samples) for lr, t in candidates.items()}
-    best = max(ap50, key=lambda lr: ap50[lr])
-    listed = ", ".join(f"lr {lr:g}: {_pct(a):.1f} %" for lr, a in ap50.items())
-    print(f"Faster R-CNN, validation box AP50 ({len(val_set)} images): {listed}; "
+    scores = {lr: score(t.model, samples) for lr, t in candidates.items()}
+    best = max(scores, key=lambda lr: scores[lr])
+    listed = ", ".join(f"lr {lr:g}: {_pct(v):.1f} %" for lr, v in scores.items())
+    print(f"{name}, validation {VALIDATION_METRICS[key]} ({len(val_set)} images): {listed}; "
           f"keeping lr {best:g}")
-    return candidates[best], {"lr": best, "val_box_ap50": {f"{lr:g}": _pct(a)
-                                                           for lr, a in ap50.items()}}
+    return candidates[best], {"lr": best, key: {f"{lr:g}": _pct(v) for lr, v in scores.items()}}
 
 
 def score_models(run: Run, rows: Sequence[TableRow], trained: dict[str, Trained],
@@ -792,7 +848,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     run = prepare(args, started)
     print(run.budget)
     selected = [r for r in ROWS if r.key in args.rows]
-    trained, oognet_row, selection = train_models(run, selected)
+    trained, oognet, selection = train_models(run, selected)
     samples = held_out_samples(run.test_set)
     scored = score_models(run, selected, trained, samples)
 
@@ -812,7 +868,8 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
                      "train_s": round(trained[key].train_s + detector_s, 1),
                      "loaded": trained[key].loaded, "n_test": len(samples),
                      "input_size": run.profile.input_size, "device": run.device})
-    table = markdown(rows, run.budget + detector_note(selection))
+    table = markdown(rows, run.budget + rate_note("Faster R-CNN", selection)
+                     + rate_note("OOGNet", oognet and oognet.selection))
     print("\n" + table)
 
     out = run.out
@@ -841,7 +898,8 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         "batch_size": run.batch_size, "optimizer_steps": run.steps,
         "augmentation": None if run.cfg.data.augment is None else dict(run.cfg.data.augment),
         "pretrained": run.pretrained, "grasp_score_threshold": GRASP_SCORE_THRESHOLD,
-        "oognet_overrides": run.overrides, "oognet_run": oognet_row,
+        "oognet_overrides": oognet.overrides if oognet else run.overrides,
+        "oognet_run": oognet and oognet.row, "oognet_lr": oognet and oognet.selection,
         "checkpoint_dir": str(run.ckpt_dir), "device": run.device,
         "detector_lr": selection,
         "num_threads": args.num_threads,

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -130,18 +131,48 @@ def test_detector_learning_rate_is_chosen_on_validation_box_ap50(tmp_path, boxes
     samples = table.held_out_samples(val)
     assert table.validation_box_ap50(exact.model, samples) == pytest.approx(1.0)
     assert table.validation_box_ap50(blind.model, samples) == pytest.approx(0.0)
-    chosen, record = table.select_detector({1e-3: blind, 3e-4: exact}, val)
+    chosen, record = table.select_rate("Faster R-CNN", {1e-3: blind, 3e-4: exact}, val,
+                                       "val_box_ap50", table.validation_box_ap50)
     assert chosen is exact and record["lr"] == 3e-4
     assert record["val_box_ap50"] == {"0.001": pytest.approx(0.0),
                                       "0.0003": pytest.approx(100.0)}
     assert "rate 0.0003, the best validation box AP50 of 0.001 (0.0 %), 0.0003 (100.0 %)" in (
-        table.detector_note(record))
-    only, record = table.select_detector({1e-3: blind}, val)  # nothing to choose from
+        table.rate_note("Faster R-CNN", record))
+    only, record = table.select_rate("Faster R-CNN", {1e-3: blind}, val, "val_box_ap50",
+                                     table.validation_box_ap50)  # nothing to choose from
     assert only is blind and record == {"lr": 1e-3, "val_box_ap50": None}
-    assert table.detector_note(record) == " Faster R-CNN learning rate 0.001."
+    assert table.rate_note("Faster R-CNN", record) == " Faster R-CNN learning rate 0.001."
     recipe = table.detector_recipe(table.compose_run_config(["experiment=oognet_cpu"],
                                                             tmp_path / "cfg"), 3e-4)
     assert recipe["lr"] == 3e-4 and recipe["optimizer"] == "adamw"
+
+
+@pytest.mark.slow
+def test_oognet_learning_rate_is_chosen_on_validation_mapg(tmp_path, capsys, boxes_dataset):
+    table = _table_module()
+    root = boxes_dataset(tmp_path / "boxes", n_images=6)
+    ckpt, out = tmp_path / "ckpt", tmp_path / "run"
+    args = ["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt), "--no-progress",
+            "--num-threads", "1", "--device", "cpu", "--rows", "oognet"]
+    table.main([*args, "--out", str(out), "--oognet-lr", "0.002", "0.0005"])
+    settings = json.loads((out / "settings.json").read_text())
+    chosen = settings["oognet_lr"]  # one OOGNet per rate, the better on validation kept
+    assert chosen["given"] == [0.002, 0.0005] and chosen["lr"] in (0.002, 0.0005)
+    assert set(chosen["val_mapg"]) == {"0.002", "0.0005"}
+    assert chosen["val_mapg"][f"{chosen['lr']:g}"] == max(chosen["val_mapg"].values())
+    assert settings["oognet_overrides"][-1] == f"model.optimizer.lr={chosen['lr']:g}"
+    kept_run = out / f"oognet_lr{chosen['lr']:g}"
+    assert settings["oognet_run"]["export"] == str(kept_run / "oognet.pt")
+    for rate in ("0.002", "0.0005"):
+        assert (ckpt / f"oognet_lr{rate}.pt").is_file() and (ckpt / f"oognet_lr{rate}.json")
+        assert (out / f"oognet_lr{rate}" / "metrics.csv").is_file()
+        resolved = OmegaConf.load(out / f"oognet_lr{rate}" / "config_resolved.yaml")
+        assert resolved.model.optimizer.lr == float(rate)  # each run trained at its own rate
+    assert f"OOGNet learning rate {chosen['lr']:g}, the best validation mAPg" in (
+        capsys.readouterr().out)
+    with pytest.raises(ValueError, match="--oognet-lr and --override model.optimizer.lr"):
+        table.main([*args, "--out", str(tmp_path / "clash"), "--oognet-lr", "0.002",
+                    "--override", "model.optimizer.lr=0.001"])
 
 
 def test_input_size_reaches_every_model():
