@@ -693,7 +693,7 @@ def train_oognet(run: Run) -> tuple[Trained, OOGNetRun]:
     one of the best validation mAPg among several."""
     rates = run.args.oognet_lr or [None]
     candidates: dict[float, Trained] = {}
-    runs: dict[float, OOGNetRun] = {}
+    runs: dict[float, tuple[dict[str, Any] | None, list[str]]] = {}  # rate -> row, overrides
     for lr in rates:
         name = "oognet" if len(rates) == 1 else f"oognet_lr{lr:g}"
         overrides = run.overrides if lr is None else [*run.overrides, f"{OOGNET_LR}={lr:g}"]
@@ -704,13 +704,13 @@ def train_oognet(run: Run) -> tuple[Trained, OOGNetRun]:
         rate = float(cfg.model.optimizer.lr)
         candidates[rate], row = load_or_train_oognet(run.ckpt_dir, name, spec, cfg,
                                                      run.out / name, run.device)
-        runs[rate] = OOGNetRun(row, {}, overrides)
+        runs[rate] = row, overrides
     kept, selection = select_rate(
         "OOGNet", candidates, run.val_set, "val_mapg",
         lambda model, samples: validation_mapg(model, samples, run.device))
-    chosen = runs[selection["lr"]]
-    chosen.selection = {**selection, "given": run.args.oognet_lr}  # None: the config's rate
-    return kept, chosen
+    row, overrides = runs[selection["lr"]]
+    # "given" None: the config's rate
+    return kept, OOGNetRun(row, {**selection, "given": run.args.oognet_lr}, overrides)
 
 
 def train_models(run: Run, rows: Sequence[TableRow]
