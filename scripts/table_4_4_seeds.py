@@ -9,12 +9,13 @@ Each RUN is a folder written by ``table_4_4.py`` (``table_4_4.csv``, ``settings.
 runs must agree on what makes their rows comparable: profile, input size, training budget
 (optimiser steps, epochs, batch, number of training images), initialisation, the association
 threshold of 4.7.3, OOGNet's overrides (seed, dataset path and progress bar aside), the
-learning rate Faster R-CNN trained at (OOGNet's recipe, or the rate kept from
-``--detector-lr``, whether given alone or chosen on validation from several: the rate, not
-how it was found, makes the detector), the dataset's SHA-256 where recorded, and the rows
-scored; their seeds must differ. Otherwise the script stops and names the field and the
-folders. Package versions, CPU and the rendered images' bytes may differ between runs (a seed
-fixes a run on one machine only, see the README): the summary lists them.
+learning rates OOGNet and Faster R-CNN trained at (the config's rate or OOGNet's recipe, or the
+rate kept from ``--oognet-lr`` / ``--detector-lr``, whether given alone or chosen on
+validation from several: the rate, not how it was found, makes the network), the dataset's
+SHA-256 where recorded, and the rows scored; their seeds must differ. Otherwise the script
+stops and names the field and the folders. Package versions, CPU and the rendered images'
+bytes may differ between runs (a seed fixes a run on one machine only, see the README): the
+summary lists them.
 
 A seed changes the train/test split as well as the initialisation, so the paired
 difference, not the spread of one row, is what says whether OOGNet is ahead; with a handful
@@ -32,7 +33,8 @@ import csv
 import io
 import json
 import math
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +46,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
+from eegnets.config import compose_run_config  # noqa: E402
 from oognet.training import atomic_write, atomic_write_text, write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,6 +58,7 @@ SHARED_SETTINGS = ("profile", "optimizer_steps", "epochs", "batch_size", "pretra
 # OOGNet overrides that may differ between the runs of one comparison (the seed is the
 # point; the dataset's identity is its hash; progress bars do not change a result)
 PER_RUN_KEYS = ("seed", "data.root", "trainer.enable_progress_bar")
+OOGNET_LR = "model.optimizer.lr"  # compared as a rate (``oognet_rate``), not as an override
 
 
 @dataclass(frozen=True)
@@ -110,13 +114,19 @@ def load_run(folder: str | Path) -> Run:
     return Run(folder, settings, rows)
 
 
-def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
-    """OOGNet's Hydra overrides as applied (the last of a key wins), less PER_RUN_KEYS."""
+def _applied_overrides(settings: dict[str, Any]) -> dict[str, str]:
+    """OOGNet's Hydra overrides as applied (the last of a key wins)."""
     applied: dict[str, str] = {}
     for item in settings["oognet_overrides"]:
         key, _, value = item.partition("=")
         applied[key] = value
-    return {k: v for k, v in applied.items() if k not in PER_RUN_KEYS}
+    return applied
+
+
+def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
+    """OOGNet's overrides less PER_RUN_KEYS and its learning rate (compared on its own)."""
+    return {k: v for k, v in _applied_overrides(settings).items()
+            if k not in (*PER_RUN_KEYS, OOGNET_LR)}
 
 
 def _n_train(settings: dict[str, Any]) -> int:
@@ -124,26 +134,65 @@ def _n_train(settings: dict[str, Any]) -> int:
     return len(settings.get("train_ids", []))
 
 
-def detector_rate(settings: dict[str, Any]) -> float | str:
-    """The learning rate Faster R-CNN trained at: the rate kept from ``--detector-lr`` (given
-    alone, or chosen on validation among several), or OOGNet's recipe without that option
-    (also for records written before the field existed)."""
-    record = settings.get("detector_lr") or {}
-    return float(record["lr"]) if record.get("given") else "OOGNet's recipe"
+def configured_rate(settings: dict[str, Any]) -> float:
+    """OOGNet's learning rate from its experiment config and the run's overrides, composed
+    from this checkout's ``configs/``: the rate of records written before ``oognet_lr`` and
+    ``detector_lr`` were (Faster R-CNN then always trained at OOGNet's recipe)."""
+    overrides = [o for o in settings["oognet_overrides"]
+                 if o.partition("=")[0].lstrip("+") not in PER_RUN_KEYS]
+    with tempfile.TemporaryDirectory() as tmp:
+        return float(compose_run_config(overrides, tmp).model.optimizer.lr)
 
 
-def detector_line(runs: Sequence[Run]) -> str:
-    """The detector's learning rate (equal in all runs) and how each run came by it."""
-    rate = detector_rate(runs[0].settings)
-    if isinstance(rate, str):
-        return f"Faster R-CNN learning rate: {rate} in every run."
+@dataclass(frozen=True)
+class Rate:
+    """A learning rate a run trained a network at and how the run came by it."""
 
-    def how(given: Sequence[float]) -> str:
-        listed = ", ".join(f"{g:g}" for g in given)
-        return "given" if len(given) == 1 else f"kept on validation from {listed}"
+    lr: float
+    how: str
 
-    each = "; ".join(f"seed {r.seed}: {how(r.settings['detector_lr']['given'])}" for r in runs)
-    return f"Faster R-CNN learning rate: {rate:g} in every run ({each})."
+
+def _recorded_rate(settings: dict[str, Any], field: str, default: str) -> Rate:
+    """The rate of settings.json ``field`` (``select_rate``'s record: ``lr`` kept, ``given``
+    the rates tried, ``None`` for ``default``), or ``configured_rate`` without the record."""
+    record = settings.get(field)
+    if not record:
+        return Rate(configured_rate(settings), f"{default} read from configs/, as the record "
+                                               f"predates settings.json {field!r}")
+    given = record.get("given")
+    if not given:
+        how = default
+    elif len(given) == 1:
+        how = "given"
+    else:
+        how = f"kept on validation from {', '.join(f'{g:g}' for g in given)}"
+    return Rate(float(record["lr"]), how)
+
+
+def oognet_rate(settings: dict[str, Any]) -> Rate:
+    """OOGNet's learning rate: its config's (with ``--override``) or ``--oognet-lr``'s."""
+    return _recorded_rate(settings, "oognet_lr", "the config's rate")
+
+
+def detector_rate(settings: dict[str, Any]) -> Rate:
+    """Faster R-CNN's learning rate: OOGNet's recipe (its config's rate, not the one
+    ``--oognet-lr`` kept) or ``--detector-lr``'s."""
+    return _recorded_rate(settings, "detector_lr", "OOGNet's recipe")
+
+
+def rate_line(name: str, runs: Sequence[Run],
+              rate: Callable[[dict[str, Any]], Rate]) -> str:
+    """``name``'s learning rate (equal in all runs) and how each run came by it."""
+    rates = [rate(r.settings) for r in runs]
+    hows = {x.how for x in rates}
+    each = (f"each run: {rates[0].how}" if len(hows) == 1 else
+            "; ".join(f"seed {r.seed}: {x.how}" for r, x in zip(runs, rates, strict=True)))
+    return f"{name} learning rate: {rates[0].lr:g} in every run ({each})."
+
+
+def _combined(run: Run) -> bool:
+    """Whether the run scored a Faster R-CNN row (any row but OOGNet's)."""
+    return any(key != OOGNET for key in run.rows)
 
 
 def check_comparable(runs: Sequence[Run]) -> None:
@@ -161,8 +210,10 @@ def check_comparable(runs: Sequence[Run]) -> None:
           for name in SHARED_SETTINGS),
         ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
          lambda r: _comparable_overrides(r.settings)),
+        ("OOGNet's learning rate (settings.json 'oognet_lr')",
+         lambda r: oognet_rate(r.settings).lr if OOGNET in r.rows else None),
         ("Faster R-CNN learning rate (settings.json 'detector_lr')",
-         lambda r: detector_rate(r.settings)),
+         lambda r: detector_rate(r.settings).lr if _combined(r) else None),
         ("number of training images (settings.json 'train_ids')",
          lambda r: _n_train(r.settings)),
         ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),
@@ -190,8 +241,11 @@ def describe(values: Sequence[float]) -> dict[str, float]:
 
 
 def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
-    """Two-sided Student-t confidence interval of the mean of ``values`` (n >= 2)."""
+    """Two-sided Student-t confidence interval of the mean of ``values`` (n >= 2); the mean
+    itself when the values are all equal (no spread to scale the t quantile by)."""
     a = np.asarray(values, dtype=float)
+    if np.all(a == a[0]):
+        return float(a[0]), float(a[0])
     low, high = stats.t.interval(level, a.size - 1, loc=a.mean(), scale=stats.sem(a))
     return float(low), float(high)
 
@@ -260,7 +314,8 @@ def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
         out += ["", f"OOGNet minus the best baseline of the same run (mAPg points): {each}; "
                 f"mean {np.mean(diffs):+.1f}, 95 % t-interval [{low:+.1f}, {high:+.1f}]; "
                 f"OOGNet ahead in {ahead} of {len(pairs)} seeds."]
-    out += ["", detector_line(runs)]
+    out += ["", *([rate_line("OOGNet", runs, oognet_rate)] if OOGNET in runs[0].rows else []),
+            *([rate_line("Faster R-CNN", runs, detector_rate)] if _combined(runs[0]) else [])]
     loaded = [f"seed {r.seed}: {', '.join(v['algorithm'] for v in r.rows.values() if v['loaded'])}"
               for r in runs if any(v["loaded"] for v in r.rows.values())]
     if loaded:

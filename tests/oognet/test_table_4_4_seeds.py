@@ -80,7 +80,11 @@ def test_statistics_and_paired_differences_match_hand_computation(tmp_path, caps
     assert (tmp_path / "out" / "table_4_4_seeds.md").read_text() == text
     assert text in capsys.readouterr().out
     assert "rendered images (SHA-256): not recorded." in text
-    assert "Faster R-CNN learning rate: OOGNet's recipe in every run." in text
+    # records without 'oognet_lr' / 'detector_lr': the rate of oognet_cpu.yaml (1e-3)
+    assert ("OOGNet learning rate: 0.001 in every run (each run: the config's rate read from "
+            "configs/, as the record predates settings.json 'oognet_lr').") in text
+    assert ("Faster R-CNN learning rate: 0.001 in every run (each run: OOGNet's recipe read "
+            "from configs/, as the record predates settings.json 'detector_lr').") in text
 
 
 def test_images_hashes_are_listed_per_seed_only_when_they_differ(tmp_path):
@@ -102,6 +106,13 @@ def test_describe_of_one_value_has_no_spread():
     assert d["mean"] == d["min"] == d["max"] == 4.0 and math.isnan(d["sd"])
 
 
+def test_t_interval_of_equal_values_is_the_value():
+    seeds = _seeds_module()
+    assert seeds.t_interval([1.5, 1.5, 1.5]) == (1.5, 1.5)
+    low, high = seeds.t_interval([1.0, 3.0])  # mean 2, sem 1, t(0.975, 1 dof) = 12.7062
+    assert (low, high) == pytest.approx((2 - 12.7062, 2 + 12.7062), abs=1e-3)
+
+
 @pytest.mark.parametrize(("change", "named"), [
     ({"optimizer_steps": 1152}, "'optimizer_steps'"),
     ({"profile": "full"}, "'profile'"),
@@ -112,6 +123,9 @@ def test_describe_of_one_value_has_no_spread():
     ({"detector_lr": {"lr": 3e-4, "given": [1e-3, 3e-4], "val_box_ap50": {"0.001": 40.0,
                                                                       "0.0003": 55.0}}},
      "Faster R-CNN learning rate"),
+    ({"oognet_lr": {"lr": 3e-4, "given": [1e-3, 3e-4], "val_mapg": {"0.001": 6.8,
+                                                                   "0.0003": 8.1}}},
+     "OOGNet's learning rate"),
 ])
 def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, named):
     seeds = _seeds_module()
@@ -137,6 +151,34 @@ def test_the_detector_rate_kept_counts_not_how_it_was_found(tmp_path):
     with pytest.raises(ValueError, match="Faster R-CNN learning rate") as err:
         seeds.main([str(given), str(other), "--out", str(tmp_path / "refused")])
     assert "0.0003" in str(err.value) and "0.001" in str(err.value) and str(other) in str(err.value)
+
+
+def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
+    seeds = _seeds_module()
+    grid = {"lr": 1e-3, "given": [1e-3, 3e-4], "val_mapg": {"0.001": 9.0, "0.0003": 8.0}}
+    old = _write_run(tmp_path / "a", 0, 10.0, 12.0)  # no 'oognet_lr': oognet_cpu's 1e-3
+    chosen = _write_run(tmp_path / "b", 1, 11.0, 12.0, oognet_lr=grid)
+    settings = json.loads((chosen / "settings.json").read_text())
+    settings["oognet_overrides"].append("model.optimizer.lr=0.001")  # as --oognet-lr adds
+    (chosen / "settings.json").write_text(json.dumps(settings))
+    text = seeds.main([str(old), str(chosen), "--out", str(tmp_path / "out")])
+    assert ("OOGNet learning rate: 0.001 in every run (seed 0: the config's rate read from "
+            "configs/, as the record predates settings.json 'oognet_lr'; seed 1: kept on "
+            "validation from 0.001, 0.0003).") in text
+    # an old record's own --override of the rate is its rate, and Faster R-CNN's recipe
+    given = _write_run(tmp_path / "c", 2, 11.0, 12.0,
+                       oognet_lr={"lr": 3e-4, "given": [3e-4], "val_mapg": None},
+                       detector_lr={"lr": 3e-4, "given": [3e-4], "val_box_ap50": None})
+    overridden = _write_run(tmp_path / "d", 3, 11.0, 12.0)
+    settings = json.loads((overridden / "settings.json").read_text())
+    settings["oognet_overrides"].append("model.optimizer.lr=3e-4")
+    (overridden / "settings.json").write_text(json.dumps(settings))
+    text = seeds.main([str(given), str(overridden), "--out", str(tmp_path / "out2")])
+    assert "OOGNet learning rate: 0.0003 in every run (seed 2: given; seed 3: the" in text
+    assert "Faster R-CNN learning rate: 0.0003 in every run (seed 2: given; seed 3: OOG" in text
+    with pytest.raises(ValueError, match="OOGNet's learning rate") as err:
+        seeds.main([str(old), str(given), "--out", str(tmp_path / "refused")])
+    assert "0.0003" in str(err.value) and str(given) in str(err.value)
 
 
 def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
