@@ -44,6 +44,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from hydra.errors import HydraException  # noqa: E402
 from scipy import stats  # noqa: E402
 
 from eegnets.config import compose_run_config  # noqa: E402
@@ -114,19 +115,14 @@ def load_run(folder: str | Path) -> Run:
     return Run(folder, settings, rows)
 
 
-def _applied_overrides(settings: dict[str, Any]) -> dict[str, str]:
-    """OOGNet's Hydra overrides as applied (the last of a key wins)."""
+def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
+    """OOGNet's Hydra overrides as applied (the last of a key wins), less PER_RUN_KEYS and
+    its learning rate (compared on its own, ``oognet_rate``)."""
     applied: dict[str, str] = {}
     for item in settings["oognet_overrides"]:
         key, _, value = item.partition("=")
         applied[key] = value
-    return applied
-
-
-def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
-    """OOGNet's overrides less PER_RUN_KEYS and its learning rate (compared on its own)."""
-    return {k: v for k, v in _applied_overrides(settings).items()
-            if k not in (*PER_RUN_KEYS, OOGNET_LR)}
+    return {k: v for k, v in applied.items() if k not in (*PER_RUN_KEYS, OOGNET_LR)}
 
 
 def _n_train(settings: dict[str, Any]) -> int:
@@ -134,14 +130,18 @@ def _n_train(settings: dict[str, Any]) -> int:
     return len(settings.get("train_ids", []))
 
 
-def configured_rate(settings: dict[str, Any]) -> float:
+def configured_rate(run: Run) -> float:
     """OOGNet's learning rate from its experiment config and the run's overrides, composed
     from this checkout's ``configs/``: the rate of records written before ``oognet_lr`` and
     ``detector_lr`` were (Faster R-CNN then always trained at OOGNet's recipe)."""
-    overrides = [o for o in settings["oognet_overrides"]
+    overrides = [o for o in run.settings["oognet_overrides"]
                  if o.partition("=")[0].lstrip("+") not in PER_RUN_KEYS]
     with tempfile.TemporaryDirectory() as tmp:
-        return float(compose_run_config(overrides, tmp).model.optimizer.lr)
+        try:
+            return float(compose_run_config(overrides, tmp).model.optimizer.lr)
+        except HydraException as err:
+            raise ValueError(f"{run.folder / 'settings.json'}: 'oognet_overrides' {overrides} "
+                             f"do not compose with this checkout's configs/ ({err})") from err
 
 
 @dataclass(frozen=True)
@@ -152,12 +152,12 @@ class Rate:
     how: str
 
 
-def _recorded_rate(settings: dict[str, Any], field: str, default: str) -> Rate:
+def _recorded_rate(run: Run, field: str, default: str) -> Rate:
     """The rate of settings.json ``field`` (``select_rate``'s record: ``lr`` kept, ``given``
     the rates tried, ``None`` for ``default``), or ``configured_rate`` without the record."""
-    record = settings.get(field)
+    record = run.settings.get(field)
     if not record:
-        return Rate(configured_rate(settings), f"{default} read from configs/, as the record "
+        return Rate(configured_rate(run), f"{default} read from configs/, as the record "
                                                f"predates settings.json {field!r}")
     given = record.get("given")
     if not given:
@@ -169,21 +169,21 @@ def _recorded_rate(settings: dict[str, Any], field: str, default: str) -> Rate:
     return Rate(float(record["lr"]), how)
 
 
-def oognet_rate(settings: dict[str, Any]) -> Rate:
+def oognet_rate(run: Run) -> Rate:
     """OOGNet's learning rate: its config's (with ``--override``) or ``--oognet-lr``'s."""
-    return _recorded_rate(settings, "oognet_lr", "the config's rate")
+    return _recorded_rate(run, "oognet_lr", "the config's rate")
 
 
-def detector_rate(settings: dict[str, Any]) -> Rate:
+def detector_rate(run: Run) -> Rate:
     """Faster R-CNN's learning rate: OOGNet's recipe (its config's rate, not the one
     ``--oognet-lr`` kept) or ``--detector-lr``'s."""
-    return _recorded_rate(settings, "detector_lr", "OOGNet's recipe")
+    return _recorded_rate(run, "detector_lr", "OOGNet's recipe")
 
 
 def rate_line(name: str, runs: Sequence[Run],
-              rate: Callable[[dict[str, Any]], Rate]) -> str:
+              rate: Callable[[Run], Rate]) -> str:
     """``name``'s learning rate (equal in all runs) and how each run came by it."""
-    rates = [rate(r.settings) for r in runs]
+    rates = [rate(r) for r in runs]
     hows = {x.how for x in rates}
     each = (f"each run: {rates[0].how}" if len(hows) == 1 else
             "; ".join(f"seed {r.seed}: {x.how}" for r, x in zip(runs, rates, strict=True)))
@@ -211,9 +211,9 @@ def check_comparable(runs: Sequence[Run]) -> None:
         ("OOGNet's overrides (settings.json 'oognet_overrides', PER_RUN_KEYS aside)",
          lambda r: _comparable_overrides(r.settings)),
         ("OOGNet's learning rate (settings.json 'oognet_lr')",
-         lambda r: oognet_rate(r.settings).lr if OOGNET in r.rows else None),
+         lambda r: oognet_rate(r).lr if OOGNET in r.rows else None),
         ("Faster R-CNN learning rate (settings.json 'detector_lr')",
-         lambda r: detector_rate(r.settings).lr if _combined(r) else None),
+         lambda r: detector_rate(r).lr if _combined(r) else None),
         ("number of training images (settings.json 'train_ids')",
          lambda r: _n_train(r.settings)),
         ("rows scored (table_4_4.csv 'key')", lambda r: sorted(r.rows)),

@@ -181,6 +181,18 @@ def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
     assert "0.0003" in str(err.value) and str(given) in str(err.value)
 
 
+def test_an_old_record_whose_overrides_do_not_compose_is_named(tmp_path):
+    seeds = _seeds_module()
+    runs = [_write_run(tmp_path / "a", 0, 10.0, 12.0), _write_run(tmp_path / "b", 1, 11.0, 12.0)]
+    for run in runs:  # a key configs/ no longer has
+        settings = json.loads((run / "settings.json").read_text())
+        settings["oognet_overrides"].append("model.no_such_key=1")
+        (run / "settings.json").write_text(json.dumps(settings))
+    with pytest.raises(ValueError, match="'oognet_overrides'.*do not compose") as err:
+        seeds.main([*map(str, runs), "--out", str(tmp_path / "out")])
+    assert any(str(run / "settings.json") in str(err.value) for run in runs)  # the file
+
+
 def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
     seeds = _seeds_module()
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
