@@ -36,6 +36,7 @@ import math
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,22 @@ class Run:
     @property
     def seed(self) -> int:
         return int(self.settings["seed"])
+
+    @cached_property
+    def configured_rate(self) -> float:
+        """OOGNet's learning rate from its experiment config and the run's overrides, composed
+        (once per run) from this checkout's ``configs/``: the rate of records written before
+        ``oognet_lr`` and ``detector_lr`` were (Faster R-CNN then always trained at OOGNet's
+        recipe)."""
+        overrides = [o for o in self.settings["oognet_overrides"]
+                     if o.partition("=")[0].lstrip("+") not in PER_RUN_KEYS]
+        with tempfile.TemporaryDirectory() as tmp:
+            try:
+                return float(compose_run_config(overrides, tmp).model.optimizer.lr)
+            except HydraException as err:
+                raise ValueError(f"{self.folder / 'settings.json'}: 'oognet_overrides' "
+                                 f"{overrides} do not compose with this checkout's configs/ "
+                                 f"({err})") from err
 
 
 def _float(value: str, where: str) -> float:
@@ -130,20 +147,6 @@ def _n_train(settings: dict[str, Any]) -> int:
     return len(settings.get("train_ids", []))
 
 
-def configured_rate(run: Run) -> float:
-    """OOGNet's learning rate from its experiment config and the run's overrides, composed
-    from this checkout's ``configs/``: the rate of records written before ``oognet_lr`` and
-    ``detector_lr`` were (Faster R-CNN then always trained at OOGNet's recipe)."""
-    overrides = [o for o in run.settings["oognet_overrides"]
-                 if o.partition("=")[0].lstrip("+") not in PER_RUN_KEYS]
-    with tempfile.TemporaryDirectory() as tmp:
-        try:
-            return float(compose_run_config(overrides, tmp).model.optimizer.lr)
-        except HydraException as err:
-            raise ValueError(f"{run.folder / 'settings.json'}: 'oognet_overrides' {overrides} "
-                             f"do not compose with this checkout's configs/ ({err})") from err
-
-
 @dataclass(frozen=True)
 class Rate:
     """A learning rate a run trained a network at and how the run came by it."""
@@ -154,11 +157,11 @@ class Rate:
 
 def _recorded_rate(run: Run, field: str, default: str) -> Rate:
     """The rate of settings.json ``field`` (``select_rate``'s record: ``lr`` kept, ``given``
-    the rates tried, ``None`` for ``default``), or ``configured_rate`` without the record."""
+    the rates tried, ``None`` for ``default``), or ``Run.configured_rate`` without it."""
     record = run.settings.get(field)
     if not record:
-        return Rate(configured_rate(run), f"{default} read from configs/, as the record "
-                                               f"predates settings.json {field!r}")
+        return Rate(run.configured_rate, f"{default} read from configs/, as the record "
+                                         f"predates settings.json {field!r}")
     given = record.get("given")
     if not given:
         how = default

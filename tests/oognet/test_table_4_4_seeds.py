@@ -28,15 +28,17 @@ def _seeds_module():
 
 
 def _write_run(folder: Path, seed: int, baseline_mapg: float, oognet_mapg: float,
-               **settings_changes) -> Path:
-    """A folder as scripts/table_4_4.py writes it, reduced to the fields the summary reads."""
+               more_overrides: tuple[str, ...] = (), **settings_changes) -> Path:
+    """A folder as scripts/table_4_4.py writes it, reduced to the fields the summary reads;
+    ``more_overrides`` are appended to OOGNet's."""
     folder.mkdir(parents=True)
     settings = {"seed": seed, "profile": "cpu", "optimizer_steps": 576, "epochs": 12,
                 "batch_size": 4, "pretrained": False, "grasp_score_threshold": 0.25,
                 "device": "cpu", "train_ids": list(range(192)),
                 "oognet_overrides": ["experiment=oognet_cpu", "data.max_train_images=128",
                                      f"data.root=/data/copy{seed}", f"seed={seed}",
-                                     "data.max_train_images=192", "model.box_head=resnet"],
+                                     "data.max_train_images=192", "model.box_head=resnet",
+                                     *more_overrides],
                 "versions": {"torch": "2.14.1"}, "machine": "AMD EPYC",
                 "dataset_sha256": "ab" * 32}
     settings.update(settings_changes)
@@ -157,10 +159,8 @@ def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
     seeds = _seeds_module()
     grid = {"lr": 1e-3, "given": [1e-3, 3e-4], "val_mapg": {"0.001": 9.0, "0.0003": 8.0}}
     old = _write_run(tmp_path / "a", 0, 10.0, 12.0)  # no 'oognet_lr': oognet_cpu's 1e-3
-    chosen = _write_run(tmp_path / "b", 1, 11.0, 12.0, oognet_lr=grid)
-    settings = json.loads((chosen / "settings.json").read_text())
-    settings["oognet_overrides"].append("model.optimizer.lr=0.001")  # as --oognet-lr adds
-    (chosen / "settings.json").write_text(json.dumps(settings))
+    chosen = _write_run(tmp_path / "b", 1, 11.0, 12.0, oognet_lr=grid,
+                        more_overrides=("model.optimizer.lr=0.001",))  # as --oognet-lr adds
     text = seeds.main([str(old), str(chosen), "--out", str(tmp_path / "out")])
     assert ("OOGNet learning rate: 0.001 in every run (seed 0: the config's rate read from "
             "configs/, as the record predates settings.json 'oognet_lr'; seed 1: kept on "
@@ -169,10 +169,8 @@ def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
     given = _write_run(tmp_path / "c", 2, 11.0, 12.0,
                        oognet_lr={"lr": 3e-4, "given": [3e-4], "val_mapg": None},
                        detector_lr={"lr": 3e-4, "given": [3e-4], "val_box_ap50": None})
-    overridden = _write_run(tmp_path / "d", 3, 11.0, 12.0)
-    settings = json.loads((overridden / "settings.json").read_text())
-    settings["oognet_overrides"].append("model.optimizer.lr=3e-4")
-    (overridden / "settings.json").write_text(json.dumps(settings))
+    overridden = _write_run(tmp_path / "d", 3, 11.0, 12.0,
+                            more_overrides=("model.optimizer.lr=3e-4",))
     text = seeds.main([str(given), str(overridden), "--out", str(tmp_path / "out2")])
     assert "OOGNet learning rate: 0.0003 in every run (seed 2: given; seed 3: the" in text
     assert "Faster R-CNN learning rate: 0.0003 in every run (seed 2: given; seed 3: OOG" in text
@@ -183,11 +181,9 @@ def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
 
 def test_an_old_record_whose_overrides_do_not_compose_is_named(tmp_path):
     seeds = _seeds_module()
-    runs = [_write_run(tmp_path / "a", 0, 10.0, 12.0), _write_run(tmp_path / "b", 1, 11.0, 12.0)]
-    for run in runs:  # a key configs/ no longer has
-        settings = json.loads((run / "settings.json").read_text())
-        settings["oognet_overrides"].append("model.no_such_key=1")
-        (run / "settings.json").write_text(json.dumps(settings))
+    gone = ("model.no_such_key=1",)  # a key configs/ no longer has
+    runs = [_write_run(tmp_path / "a", 0, 10.0, 12.0, more_overrides=gone),
+            _write_run(tmp_path / "b", 1, 11.0, 12.0, more_overrides=gone)]
     with pytest.raises(ValueError, match="'oognet_overrides'.*do not compose") as err:
         seeds.main([*map(str, runs), "--out", str(tmp_path / "out")])
     assert any(str(run / "settings.json") in str(err.value) for run in runs)  # the file
@@ -196,10 +192,8 @@ def test_an_old_record_whose_overrides_do_not_compose_is_named(tmp_path):
 def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
     seeds = _seeds_module()
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
-    b = _write_run(tmp_path / "b", 1, 11.0, 12.0)
-    settings = json.loads((b / "settings.json").read_text())
-    settings["oognet_overrides"].append("trainer.enable_progress_bar=false")
-    (b / "settings.json").write_text(json.dumps(settings))
+    b = _write_run(tmp_path / "b", 1, 11.0, 12.0,
+                   more_overrides=("trainer.enable_progress_bar=false",))
     seeds.check_comparable([seeds.load_run(a), seeds.load_run(b)])
 
 
