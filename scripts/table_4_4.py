@@ -85,6 +85,7 @@ from oognet.baselines.common import RESNET_WEIGHT_FILES, predict_grasps, train_g
 from oognet.baselines.detector import detect, faster_rcnn, train_detector
 from oognet.baselines.fcgn import FCGN
 from oognet.baselines.grconvnet import GRConvNet
+from oognet.curves import epoch_mean_losses
 from oognet.data.dataset import GraspDataset, Sample
 from oognet.data.visualize import save_figure
 from oognet.metrics.mapg import GraspEvaluation, Predictions, coco_detection_map, evaluate
@@ -340,20 +341,24 @@ def load_or_train(path: Path, spec: dict[str, Any], build: Callable[[], nn.Modul
 
 def load_or_train_oognet(ckpt_dir: Path, name: str, spec: dict[str, Any], cfg: Any,
                          run_dir: Path, device: str) -> tuple[Trained, dict[str, Any] | None]:
-    """OOGNet from ``ckpt_dir/<name>.pt`` (with its settings in ``<name>.json``), or trained
-    by ``run_grasp_experiment`` in ``run_dir`` and copied there; with the run's metrics row."""
+    """OOGNet from ``ckpt_dir/<name>.pt`` (with its settings and per-epoch training loss in
+    ``<name>.json``; files written before the loss was kept load with none), or trained by
+    ``run_grasp_experiment`` in ``run_dir`` and copied there; with the run's metrics row."""
     spec = _plain(spec)
     path, meta_path = ckpt_dir / f"{name}.pt", ckpt_dir / f"{name}.json"
     if path.is_file() and meta_path.is_file():
         meta = json.loads(meta_path.read_text())
         _check_spec(path, meta["spec"], spec)
         print(f"loaded {path}")
-        return Trained(load_oognet(path).to(device), meta["train_s"], True, []), None
+        return Trained(load_oognet(path).to(device), meta["train_s"], True,
+                       meta.get("history", [])), None
     result = run_grasp_experiment(cfg, run_dir)
+    history = epoch_mean_losses(run_dir / "logs")
     atomic_write(path, lambda p: shutil.copyfile(result.row["export"], p))
-    atomic_write_text(meta_path, json.dumps({"spec": spec, "train_s": result.row["train_s"]},
-                                            indent=2))
-    return Trained(load_oognet(path).to(device), result.row["train_s"], False, []), result.row
+    atomic_write_text(meta_path, json.dumps(
+        {"spec": spec, "train_s": result.row["train_s"], "history": history}, indent=2))
+    return Trained(load_oognet(path).to(device), result.row["train_s"], False,
+                   history), result.row
 
 
 def median_plate_height_frac(dataset: GraspDataset) -> float:

@@ -36,6 +36,24 @@ def latest_stage_log(logs_dir: str | Path, stage: str) -> Path | None:
     return found[-1] if found else None
 
 
+def epoch_mean_losses(logs_dir: str | Path) -> list[float]:
+    """Mean training loss per epoch, the ``rpn`` stage's epochs first, then ``end_to_end``'s
+    (each stage's own total: the RPN losses, then those plus eq. 4.8), over the logged steps
+    of each epoch. The per-epoch form the Table 4.4 baselines record; empty without logs."""
+    means: list[float] = []
+    for stage in ("rpn", "end_to_end"):
+        log = latest_stage_log(logs_dir, stage)
+        if log is None:
+            continue
+        m = read_metrics_csv(log)
+        loss, epoch = m.get(f"{stage}/loss"), m["epoch"]
+        if loss is None:
+            raise ValueError(f"{log}: no {stage}/loss column")
+        ok = np.isfinite(loss)
+        means += [float(loss[ok & (epoch == e)].mean()) for e in np.unique(epoch[ok])]
+    return means
+
+
 def _smooth(y: np.ndarray, window: int) -> np.ndarray:
     """Running mean over ``window`` points (the first points average what exists)."""
     c = np.cumsum(np.insert(y, 0, 0.0))

@@ -7,7 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from oognet.curves import _smooth, latest_stage_log, plot_training_curves, read_metrics_csv
+from oognet.curves import (
+    _smooth,
+    epoch_mean_losses,
+    latest_stage_log,
+    plot_training_curves,
+    read_metrics_csv,
+)
 
 
 def _write_log(path: Path, header: str, rows: list[str]) -> Path:
@@ -40,6 +46,20 @@ def test_latest_version_is_picked_and_plot_is_written(tmp_path):
     assert latest_stage_log(logs, "missing") is None
     out = plot_training_curves(logs, tmp_path / "curves.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_epoch_means_by_hand_rpn_stage_first(tmp_path):
+    logs = tmp_path / "logs"
+    _write_log(logs / "end_to_end" / "version_0" / "metrics.csv",
+               "epoch,step,end_to_end/loss,val_mapg",
+               ["0,0,2.0,", "0,1,1.0,", "0,1,,0.1", "1,2,0.5,", "1,3,0.25,", "1,3,,0.2"])
+    _write_log(logs / "rpn" / "version_0" / "metrics.csv", "epoch,step,rpn/loss",
+               ["0,0,0.9", "0,1,0.7", "1,2,0.3"])
+    assert epoch_mean_losses(logs) == pytest.approx([0.8, 0.3, 1.5, 0.375])
+    assert epoch_mean_losses(tmp_path / "none") == []
+    _write_log(logs / "rpn" / "version_1" / "metrics.csv", "epoch,step,lr", ["0,0,0.1"])
+    with pytest.raises(ValueError, match=r"version_1.metrics\.csv: no rpn/loss column"):
+        epoch_mean_losses(logs)
 
 
 def test_no_logs_is_a_clear_error(tmp_path):

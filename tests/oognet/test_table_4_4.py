@@ -71,6 +71,9 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     assert settings["seed"] == 0 and settings["epochs"] == 2 and settings["batch_size"] == 2
     assert len(settings["train_ids"]) == 2 and len(settings["test_ids"]) == 1
     assert settings["optimizer_steps"] == 2
+    losses = settings["train_loss"]  # per epoch, OOGNet's from its own logs
+    assert len(losses["oognet"]) == len(losses["grconvnet"]) == settings["epochs"]
+    assert all(math.isfinite(v) and v > 0 for v in losses["oognet"])
     assert settings["versions"]["numpy"] == np.__version__ and settings["machine"]
     assert settings["code"] == table.code_version()
     assert settings["dataset_sha256"] == hashlib.sha256(
@@ -88,6 +91,8 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     again = table.main([*shown, "--out", str(tmp_path / "run2"), "--rows", "grconvnet_rgbd",
                         "oognet"])
     assert all(r["loaded"] for r in again)
+    reloaded = json.loads((tmp_path / "run2" / "settings.json").read_text())["train_loss"]
+    assert reloaded["oognet"] == losses["oognet"]
     first = {r["key"]: r["mapg"] for r in rows}
     assert {r["key"]: r["mapg"] for r in again} == {k: first[k] for k in
                                                     ("grconvnet_rgbd", "oognet")}
