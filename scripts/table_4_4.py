@@ -353,8 +353,8 @@ def load_or_train_oognet(ckpt_dir: Path, name: str, spec: dict[str, Any], cfg: A
         return Trained(load_oognet(path).to(device), meta["train_s"], True,
                        meta.get("history", [])), None
     result = run_grasp_experiment(cfg, run_dir)
-    history = epoch_mean_losses(run_dir / "logs")
     atomic_write(path, lambda p: shutil.copyfile(result.row["export"], p))
+    history = epoch_mean_losses(run_dir / "logs")
     atomic_write_text(meta_path, json.dumps(
         {"spec": spec, "train_s": result.row["train_s"], "history": history}, indent=2))
     return Trained(load_oognet(path).to(device), result.row["train_s"], False,
