@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+STAGES = ("rpn", "end_to_end")  # 4.6.3, in training order; each logs under <logs>/<stage>/
 LOSS_SUFFIXES = ("loss", "loss_objectness", "loss_rpn_box_reg", "loss_classifier",
                  "loss_box_reg", "loss_grasp")
 
@@ -41,7 +42,7 @@ def epoch_mean_losses(logs_dir: str | Path) -> list[float]:
     (each stage's own total: the RPN losses, then those plus eq. 4.8), over the logged steps
     of each epoch. The per-epoch form the Table 4.4 baselines record; empty without logs."""
     means: list[float] = []
-    for stage in ("rpn", "end_to_end"):
+    for stage in STAGES:
         log = latest_stage_log(logs_dir, stage)
         if log is None:
             continue
@@ -65,7 +66,7 @@ def plot_training_curves(logs_dir: str | Path, path: str | Path, smooth: int = 1
     """Save the loss curves of the ``rpn`` and ``end_to_end`` stages (running mean over
     ``smooth`` steps, end-to-end steps counted after the RPN stage) and the validation
     mAPg per epoch to ``path`` (PNG). Raises if neither stage has a log."""
-    stages = {s: latest_stage_log(logs_dir, s) for s in ("rpn", "end_to_end")}
+    stages = {s: latest_stage_log(logs_dir, s) for s in STAGES}
     if not any(stages.values()):
         raise FileNotFoundError(f"{logs_dir}: no rpn/ or end_to_end/ CSV logs "
                                 "(train with logger=csv)")

@@ -42,7 +42,7 @@ from lightning.pytorch.plugins.io import TorchCheckpointIO
 from omegaconf import DictConfig, OmegaConf
 from torch import Tensor
 
-from oognet.curves import latest_stage_log, plot_training_curves
+from oognet.curves import STAGES, latest_stage_log, plot_training_curves
 from oognet.data.augment import AugmentConfig
 from oognet.data.datamodule import GraspDataModule, split_image_ids
 from oognet.data.dataset import GraspDataset, Sample
@@ -51,7 +51,6 @@ from oognet.model import OOGNet, export_oognet, fit_target_stats, oognet, save_o
 from oognet.model.model import PROFILE_DEFAULTS
 from oognet.model.rpn import fit_anchor_sizes
 
-STAGES = ("rpn", "end_to_end")  # 4.6.3, in training order
 OPTIMIZERS = ("sgd", "adamw")
 Batch = Sequence[Sample]
 log = logging.getLogger(__name__)
