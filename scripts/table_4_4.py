@@ -484,6 +484,12 @@ def top1_outcome_shares(ev: GraspEvaluation) -> dict[str, float]:
             for o in OUTCOMES}
 
 
+def detections_per_image(preds: Sequence[Predictions]) -> float:
+    """Mean number of detections per test image: OOGNet runs its grasp branch once per
+    detection left after NMS (4.4), so this count drives its fps."""
+    return round(float(np.mean([len(p.boxes) for p in preds])), 2) if preds else float("nan")
+
+
 def median_angle_error(ev: GraspEvaluation) -> float:
     """Median orientation error (degrees) of the top-1 grasps that overlap a rectangle of
     their object (:func:`oognet.metrics.mapg.top1_angle_errors_deg`); NaN when none does."""
@@ -493,12 +499,13 @@ def median_angle_error(ev: GraspEvaluation) -> float:
 
 def markdown(rows: list[dict[str, Any]], budget: str) -> str:
     """Table 4.4 as Markdown, ours beside the thesis'."""
-    lines = ["| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | box AP50 (%) "
-             "| top-1 grasp (%) | networks run | train (s) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | detections / image "
+             "| box AP50 (%) | top-1 grasp (%) | networks run | train (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['algorithm']} | {r['mapg']:.1f} | {r['thesis_mapg']:.1f} "
-                     f"| {r['fps']:.1f} | {r['thesis_fps']:.1f} | {r['box_ap50']:.1f} "
+                     f"| {r['fps']:.1f} | {r['thesis_fps']:.1f} "
+                     f"| {r['detections_per_image']:.1f} | {r['box_ap50']:.1f} "
                      f"| {r['top1_grasp']:.1f} | {r['networks']} | {r['train_s']:.0f} |")
     lines += ["", "Top-1 grasp of each test object (% of objects; its highest-scoring detection "
               "of its class with box IoU > 0.5, under the rectangle metric of 4.7.3):", "",
@@ -508,10 +515,11 @@ def markdown(rows: list[dict[str, Any]], budget: str) -> str:
     lines += [f"| {r['algorithm']} | " + " | ".join(f"{r[f'top1_{o}']:.1f}" for o in OUTCOMES)
               + f" | {r['top1_angle_error_median']:.1f} |" for r in rows]
     return ("\n".join(lines) + f"\n\n{budget} fps: single images incl. pre- and "
-            f"post-processing; train (s): wall time, the detector's included in the combined "
-            f"rows; median angle error: over the top-1 grasps that overlap one of their "
-            f"object's rectangles (Jaccard > 0.25), the orientation difference to the nearest "
-            f"of those in angle (under 30° = correct).\n")
+            f"post-processing; detections / image: mean over the test images, after NMS "
+            f"(OOGNet runs its grasp branch once per detection); train (s): wall time, the "
+            f"detector's included in the combined rows; median angle error: over the top-1 "
+            f"grasps that overlap one of their object's rectangles (Jaccard > 0.25), the "
+            f"orientation difference to the nearest of those in angle (under 30° = correct).\n")
 
 
 def rate_note(name: str, selection: dict[str, Any] | None) -> str:
@@ -860,11 +868,13 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     rows = []
     for r in selected:
         key = model_key(r, run.profile)
-        ev, fps, _ = scored[key]
+        ev, fps, preds = scored[key]
         detector_s = trained["detector"].train_s if r.kind != "oognet" else 0.0
         rows.append({"algorithm": r.name, "key": r.key, "mapg": _pct(ev.mapg),
                      "thesis_mapg": r.thesis_mapg, "fps": round(fps, 2),
-                     "thesis_fps": r.thesis_fps, "box_ap50": _pct(ev.detection_ap50),
+                     "thesis_fps": r.thesis_fps,
+                     "detections_per_image": detections_per_image(preds),
+                     "box_ap50": _pct(ev.detection_ap50),
                      "box_map": _pct(ev.detection_map),
                      "top1_grasp": _pct(ev.top1_grasp_success),
                      **top1_outcome_shares(ev),

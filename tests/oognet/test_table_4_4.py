@@ -47,7 +47,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
                  "angle_errors.png"):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out
-    assert "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps |" in printed
+    assert "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | detections / image |" in printed
     assert "Training budget of every model" in printed
     assert "| Algorithm | correct | angle off (overlap ok) |" in printed
     keys = [r["key"] for r in rows]
@@ -66,6 +66,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
         assert float(r["top1_correct"]) == float(r["top1_grasp"])
         median = float(r["top1_angle_error_median"])  # NaN when no top-1 grasp overlaps
         assert math.isnan(median) or 0.0 <= median <= 90.0
+        assert float(r["detections_per_image"]) >= 0.0
     assert thesis["oognet"] == (80.4, 11.1) and thesis["grconvnet_rgbd"] == (72.1, 46.9)
     settings = json.loads((out / "settings.json").read_text())
     assert settings["seed"] == 0 and settings["epochs"] == 2 and settings["batch_size"] == 2
@@ -96,6 +97,19 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
     first = {r["key"]: r["mapg"] for r in rows}
     assert {r["key"]: r["mapg"] for r in again} == {k: first[k] for k in
                                                     ("grconvnet_rgbd", "oognet")}
+
+
+def test_detections_per_image_is_the_mean_count_after_nms():
+    table = _table_module()
+
+    def preds(n: int):
+        return table.Predictions(boxes=np.zeros((n, 4)), labels=np.zeros(n, int),
+                                 scores=np.zeros(n), grasps=np.zeros((n, 5)))
+
+    assert table.detections_per_image([preds(0), preds(2), preds(5)]) == pytest.approx(7 / 3,
+                                                                                       abs=0.005)
+    assert table.detections_per_image([preds(4)]) == 4.0
+    assert math.isnan(table.detections_per_image([]))
 
 
 def test_checkpoint_trained_otherwise_is_refused(tmp_path):
