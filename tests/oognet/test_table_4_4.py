@@ -47,7 +47,8 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
                  "angle_errors.png"):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out
-    assert "| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | detections / image |" in printed
+    assert ("| Algorithm | mAPg (%) | thesis mAPg (%) | fps | thesis fps | detections / image |"
+            in printed)
     assert "Training budget of every model" in printed
     assert "| Algorithm | correct | angle off (overlap ok) |" in printed
     keys = [r["key"] for r in rows]
