@@ -486,7 +486,7 @@ def top1_outcome_shares(ev: GraspEvaluation) -> dict[str, float]:
 
 def detections_per_image(preds: Sequence[Predictions]) -> float:
     """Mean number of detections per test image: OOGNet runs its grasp branch once per
-    detection left after NMS (4.4), so this count drives its fps."""
+    detection left after NMS (4.4), so its time per frame grows with this count."""
     return round(float(np.mean([len(p.boxes) for p in preds])), 2) if preds else float("nan")
 
 
