@@ -62,7 +62,6 @@ import math
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import textwrap
@@ -91,6 +90,7 @@ from oognet.data.visualize import save_figure
 from oognet.metrics.mapg import GraspEvaluation, Predictions, coco_detection_map, evaluate
 from oognet.metrics.rectangle import ANGLE_TOLERANCE_RAD, GRASP_OUTCOMES
 from oognet.model import load_oognet
+from oognet.provenance import code_version
 from oognet.training import (
     atomic_write,
     atomic_write_text,
@@ -424,21 +424,6 @@ def package_versions() -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             versions[name] = "absent"
     return versions
-
-
-def code_version(repo: Path = ROOT) -> str:
-    """The commit the script ran from (``git rev-parse HEAD``), with ``+uncommitted changes``
-    when the checkout differs from it, or ``"unknown (...)"`` outside a git checkout: ties a
-    table to the code that produced it."""
-    try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], check=True,
-                              capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
-                                "--untracked-files=no"], check=True, capture_output=True,
-                               text=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError) as exc:
-        return f"unknown ({repo} is not a git checkout: {exc})"
-    return f"{head}+uncommitted changes" if dirty else head
 
 
 def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:

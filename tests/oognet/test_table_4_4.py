@@ -10,7 +10,6 @@ import importlib.util
 import json
 import math
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
@@ -209,28 +208,6 @@ def test_input_size_reaches_every_model():
     assert tiny.detector_overrides == {"min_size": 80, "max_size": 120}
     with pytest.raises(ValueError, match="--input-size"):
         table.with_input_size(cpu, 16)
-
-
-def test_code_version_names_the_commit_and_uncommitted_changes(tmp_path):
-    table = _table_module()
-    repo = tmp_path / "repo"
-    repo.mkdir()
-    assert table.code_version(repo).startswith(f"unknown ({repo} is not a git checkout")
-
-    def git(*args: str) -> str:
-        return subprocess.run(["git", "-C", str(repo), *args], check=True,
-                              capture_output=True, text=True).stdout.strip()
-
-    git("init", "-q")
-    (repo / "f.txt").write_text("a")
-    git("add", "f.txt")
-    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
-    head = git("rev-parse", "HEAD")
-    assert len(head) == 40 and table.code_version(repo) == head
-    (repo / "untracked.txt").write_text("ignored")
-    assert table.code_version(repo) == head
-    (repo / "f.txt").write_text("b")
-    assert table.code_version(repo) == f"{head}+uncommitted changes"
 
 
 def test_cpu_model_names_generation_and_kernels(tmp_path):

@@ -227,7 +227,7 @@ class OOGNetRoIHeads(RoIHeads):
                                  f"got {tuple(value.shape)}")
             buf.copy_(value)
 
-    def _angle_period(self) -> float | None:
+    def angle_period(self) -> float | None:
         """The period π of θ in normalised units (π / std_θ); None for cos/sin codes."""
         period = self.grasp_coder.angle_period
         return None if period is None else period / float(self.grasp_std[4])
@@ -292,7 +292,7 @@ class OOGNetRoIHeads(RoIHeads):
         grasp_regression = (self.grasp_head(pooled[idx]) if idx.numel()
                             else pooled.new_zeros((0, d * self.grasp_head.num_classes)))
         # The target of each ROI among its candidates, judged by its own class's prediction.
-        period = self._angle_period()
+        period = self.angle_period()
         preds = select_class_grasps(grasp_regression, all_labels[idx], d).split(
             [m.shape[0] for m in masks])
         bins = self.grasp_coder.angle_bins
@@ -334,9 +334,21 @@ class OOGNetRoIHeads(RoIHeads):
         if not bool(keep.any()):
             return pooled.new_zeros(())
         loss = cell_grasp_loss(quality[keep], codes[keep], torch.cat(grasp_targets),
-                               positive[keep], self._angle_period(),
+                               positive[keep], self.angle_period(),
                                self.grasp_coder.angle_bins)
         return self.grasp_weight * loss.sum()
+
+    def grasp_codes(self, features: dict[str, Tensor], boxes: list[Tensor],
+                    image_shapes: list[tuple[int, int]], labels: list[Tensor]) -> Tensor:
+        """The grasp branch on given boxes: normalised codes ``(R, D)`` (4.4.3) of every image's
+        ``boxes`` ``(R_i, 4)`` (network-input pixels) in order, those of each box's class in
+        ``labels`` ``(R_i,)`` (4.4.2), or the best cell's with the cell output. At inference
+        the boxes are the detections; :mod:`oognet.model.grasp_probe` gives the true ones."""
+        out = self.grasp_head(self.box_roi_pool(features, boxes, image_shapes))
+        if self.cell_output:
+            quality, cell_codes = cell_grasp_codes(out, self.grasp_std[:2])
+            return best_cell_codes(quality, cell_codes)
+        return select_class_grasps(out, torch.cat(labels), self.grasp_head.code_size)
 
     def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
                 image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:
@@ -348,14 +360,8 @@ class OOGNetRoIHeads(RoIHeads):
         boxes, scores, labels = self.postprocess_detections(
             class_logits, box_regression, proposals, image_shapes)
         detections = torch.cat(boxes)
-        d = self.grasp_head.code_size  # = the coder's (checked in __init__)
         if detections.shape[0]:
-            out = self.grasp_head(self.box_roi_pool(features, boxes, image_shapes))
-            if self.cell_output:
-                quality, cell_codes = cell_grasp_codes(out, self.grasp_std[:2])
-                codes = best_cell_codes(quality, cell_codes)
-            else:
-                codes = select_class_grasps(out, torch.cat(labels), d)
+            codes = self.grasp_codes(features, boxes, image_shapes, labels)
             grasps = self.grasp_decoder(codes * self.grasp_std + self.grasp_mean, detections)
         else:
             grasps = detections.new_zeros((0, 5))

@@ -34,36 +34,51 @@ def box_loss(pred: Tensor, target: Tensor) -> Tensor:
     return smooth_l1(pred - target).sum(dim=1)
 
 
-def grasp_loss(pred: Tensor, target: Tensor, angle_period: float | None = None,
-               angle_bins: int = 0) -> Tensor:
-    """L_grasp per ROI (eq. 4.9), ``(F, D)`` -> ``(F,)``.
+GRASP_LOSS_PARTS = ("x", "y", "w", "h", "angle")  # the columns of grasp_loss_parts
+
+
+def grasp_loss_parts(pred: Tensor, target: Tensor, angle_period: float | None = None,
+                     angle_bins: int = 0) -> Tensor:
+    """L_grasp per ROI (eq. 4.9) split by grasp parameter, ``(F, D)`` -> ``(F, 5)``: the smooth
+    L1 terms of the ``x``, ``y``, ``w`` and ``h`` codes and the angle term
+    (:data:`GRASP_LOSS_PARTS`); a row sums to :func:`grasp_loss`.
 
     With ``angle_period`` (the period π of θ expressed in normalised units, i.e. π / std_θ) the
     difference of the angle code (column 4) is taken modulo that period, so a prediction θ + π
-    for a target θ costs nothing. ``None`` for the continuous ``(cos 2θ, sin 2θ)`` code.
+    for a target θ costs nothing. ``None`` for the continuous ``(cos 2θ, sin 2θ)`` code, whose
+    angle term is the sum of its two columns' terms.
     ``angle_bins`` ``B`` > 0 selects the ``"bins"`` code (:class:`oognet.model.targets.GraspCoder`):
-    smooth L1 on the 4 position codes, plus the cross-entropy of the ``B`` bin scores against the
-    target's bin, plus smooth L1 on that bin's offset.
+    its angle term is the cross-entropy of the ``B`` bin scores against the target's bin plus
+    smooth L1 on that bin's offset.
     """
+    position = smooth_l1(pred[:, :4] - target[:, :4])
     if angle_bins:
-        return _binned_grasp_loss(pred, target, angle_bins)
-    d = pred - target
-    if angle_period is not None:
-        d = torch.cat([d[:, :4], periodic_difference(d[:, 4:5], angle_period), d[:, 5:]], dim=1)
-    return smooth_l1(d).sum(dim=1)
+        angle = _binned_angle_loss(pred, target, angle_bins)
+    else:
+        d = pred[:, 4:] - target[:, 4:]
+        if angle_period is not None:
+            d = periodic_difference(d, angle_period)
+        angle = smooth_l1(d).sum(dim=1)
+    return torch.cat([position, angle[:, None]], dim=1)
 
 
-def _binned_grasp_loss(pred: Tensor, target: Tensor, b: int) -> Tensor:
-    """:func:`grasp_loss` of the bins code: columns 4..4+B offsets, 4+B.. scores."""
+def grasp_loss(pred: Tensor, target: Tensor, angle_period: float | None = None,
+               angle_bins: int = 0) -> Tensor:
+    """L_grasp per ROI (eq. 4.9), ``(F, D)`` -> ``(F,)``: the sum of :func:`grasp_loss_parts`
+    (arguments as there)."""
+    return grasp_loss_parts(pred, target, angle_period, angle_bins).sum(dim=1)
+
+
+def _binned_angle_loss(pred: Tensor, target: Tensor, b: int) -> Tensor:
+    """The angle term of the bins code, ``(F,)``: columns 4..4+B offsets, 4+B.. scores."""
     if pred.shape[1] != 4 + 2 * b or target.shape[1] != 4 + 2 * b:
         raise ValueError(f"the bins code of {b} bins has {4 + 2 * b} columns, got "
                          f"{pred.shape[1]} (prediction) and {target.shape[1]} (target)")
-    position = smooth_l1(pred[:, :4] - target[:, :4]).sum(dim=1)
     target_bin = target[:, 4 + b:].argmax(dim=1, keepdim=True)
     bin_score = F.cross_entropy(pred[:, 4 + b:], target_bin[:, 0], reduction="none")
     offset = smooth_l1(pred[:, 4:4 + b].gather(1, target_bin)
                        - target[:, 4:4 + b].gather(1, target_bin))[:, 0]
-    return position + bin_score + offset
+    return bin_score + offset
 
 
 def detection_roi_loss(class_logits: Tensor, box_regression: Tensor, labels: Tensor,

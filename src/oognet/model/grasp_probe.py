@@ -1,0 +1,249 @@
+"""OOGNet's grasp branch on the true boxes: grasp errors told apart from detection errors.
+
+mAPg (thesis 4.7.3) counts a detection only when both its box and its grasp are right, so a
+low mAPg does not say which of the two failed. Here the grasp branch runs on each object's
+ground-truth box with its true class, as it runs on a detection at inference
+(:meth:`oognet.model.heads.OOGNetRoIHeads.grasp_codes`), and its grasp is scored with the
+rectangle metric (eq. 4.18) against the object's rectangles. Two predictors that see the box
+and the class but not the image stand beside it (:data:`PREDICTORS`):
+
+* ``"training mean"``: the mean target code over the training images' true boxes
+  (:func:`class_mean_codes`), decoded in each box: what a grasp branch that learned nothing
+  but the training statistics would predict;
+* ``"class mean"``: the same mean per class: what a per-class output (4.4.2) that learned only
+  the class would predict.
+
+For each predictor: the outcomes of its grasps under the rectangle metric, and its grasp loss
+(eq. 4.9, the term training minimises, per :data:`~oognet.model.loss.GRASP_LOSS_PARTS`) against
+each box's training target (the rectangle nearest the box centre, the ``"nearest"`` rule of
+:mod:`oognet.model.targets`) and, summed, against the best-fitting of the object's rectangles
+(the ``"best"`` rule). A model whose loss and outcomes sit at the class mean's has learned the
+class's typical grasp and nothing of the object in view. For the cell output
+(``grasp_output="cells"``) the nearest-rule loss is not its training target and is shown only
+for comparison.
+
+Shapes: ``R`` objects of an image, ``G`` rectangles of the image, ``N`` objects in all, ``D``
+grasp code size, ``K`` classes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from oognet.data.dataset import Sample
+from oognet.metrics.rectangle import GRASP_OUTCOMES, grasp_outcome_and_angle_error
+from oognet.model.loss import GRASP_LOSS_PARTS, grasp_loss, grasp_loss_parts
+from oognet.model.model import OOGNet, merge_rgbd
+from oognet.model.postprocess import resize_grasps
+from oognet.model.targets import best_grasp_codes, nearest_grasps
+
+PREDICTORS = ("OOGNet", "training mean", "class mean")
+
+
+@dataclass(frozen=True)
+class TrueBoxes:
+    """One image's objects that have grasp rectangles.
+
+    ``boxes`` ``(R, 4)`` their true boxes in the stored image's pixels, ``rois`` ``(R, 4)`` the
+    same in the network input's pixels, ``labels`` ``(R,)`` their classes; ``nearest``
+    ``(R, D)`` the normalised code of each box's training target; ``candidates`` ``(R, G, D)``
+    every rectangle of the image coded relative to each box, ``mask`` ``(R, G)`` the box's own;
+    ``rectangles`` each object's rectangles ``(M, 5)`` in the stored image's pixels; sizes
+    (h, w) of the stored image and of the network input.
+    """
+
+    boxes: Tensor
+    rois: Tensor
+    labels: Tensor
+    nearest: Tensor
+    candidates: Tensor
+    mask: Tensor
+    rectangles: list[np.ndarray]
+    original_size: tuple[int, int]
+    input_size: tuple[int, int]
+
+
+def true_boxes(model: OOGNet, sample: Sample) -> tuple[TrueBoxes, Tensor]:
+    """The objects of ``sample`` (a :class:`oognet.data.dataset.GraspDataset` item) with at least
+    one rectangle, resized as the model's transform resizes the image, and the resized,
+    normalised network input ``(1, 6, H', W')``. Objects without rectangles are left out:
+    they have no grasp to score."""
+    t = sample["target"]
+    image = merge_rgbd(sample["rgb"], sample["depth3"])
+    original = (int(image.shape[1]), int(image.shape[2]))
+    batch, resized = model.transform([image], [{"boxes": t["boxes"].float()}])
+    size = batch.image_sizes[0]
+    grasps = resize_grasps(t["grasps"].float(), original, size)
+    grasp_object = t["grasp_object"].long()
+    keep = torch.nonzero(torch.bincount(grasp_object, minlength=len(t["boxes"])) > 0).squeeze(1)
+    rois = resized[0]["boxes"][keep]
+    heads = model.roi_heads
+    nearest, _ = nearest_grasps(rois, keep, grasps, grasp_object)
+
+    def normalised(g: Tensor, r: Tensor) -> Tensor:
+        return (heads.grasp_coder.encode(g, r) - heads.grasp_mean) / heads.grasp_std
+
+    n, g, d = rois.shape[0], grasps.shape[0], heads.grasp_coder.code_size
+    candidates = normalised(grasps.repeat(n, 1), rois.repeat_interleave(g, dim=0))
+    stored = t["grasps"].double().numpy()
+    objects = grasp_object.numpy()
+    return TrueBoxes(boxes=t["boxes"][keep].float(), rois=rois, labels=t["labels"][keep].long(),
+                     nearest=normalised(nearest, rois), candidates=candidates.reshape(n, g, d),
+                     mask=keep[:, None] == grasp_object[None, :],
+                     rectangles=[stored[objects == int(k)] for k in keep], original_size=original,
+                     input_size=(int(size[0]), int(size[1]))), batch.tensors
+
+
+def decode_in_image(model: OOGNet, boxes: TrueBoxes, codes: Tensor) -> np.ndarray:
+    """Normalised codes ``(R, D)`` of ``boxes``' objects -> grasps ``(R, 5)`` in the stored
+    image's pixels, as inference decodes them."""
+    heads = model.roi_heads
+    grasps = heads.grasp_decoder(codes * heads.grasp_std + heads.grasp_mean, boxes.rois)
+    return resize_grasps(grasps, boxes.input_size, boxes.original_size).double().numpy()
+
+
+def mean_code(model: OOGNet, codes: Tensor) -> Tensor:
+    """The mean of normalised codes ``(N, D)`` -> ``(D,)``. For the ``"angle"`` code θ's mean is
+    circular (half the angle of the mean of ``(cos 2θ, sin 2θ)``), since θ and θ + π are one
+    grasp; the other codes are averaged as they are."""
+    if not len(codes):
+        raise ValueError("mean_code needs at least one code")
+    heads = model.roi_heads
+    mean = codes.mean(dim=0)
+    if heads.grasp_coder.angle_encoding == "angle":
+        theta = 2 * (codes[:, 4] * heads.grasp_std[4] + heads.grasp_mean[4])
+        mean_theta = 0.5 * torch.atan2(theta.sin().mean(), theta.cos().mean())
+        mean[4] = (mean_theta - heads.grasp_mean[4]) / heads.grasp_std[4]
+    return mean
+
+
+def class_mean_codes(model: OOGNet, frames: Iterable[TrueBoxes], num_classes: int
+                     ) -> tuple[Tensor, Tensor]:
+    """The mean target code (:func:`mean_code`) of the true boxes in ``frames`` (the training
+    images), ``(D,)``, and that of each class ``1..K``, ``(K, D)`` (row ``u - 1`` is class
+    ``u``; a class without training objects gets the overall mean)."""
+    frames = list(frames)
+    if not frames:
+        raise ValueError("class_mean_codes needs at least one image")
+    codes, labels = torch.cat([f.nearest for f in frames]), torch.cat([f.labels for f in frames])
+    overall = mean_code(model, codes)
+    per_class = overall.repeat(num_classes, 1)
+    for u in range(1, num_classes + 1):
+        if bool((labels == u).any()):
+            per_class[u - 1] = mean_code(model, codes[labels == u])
+    return overall, per_class
+
+
+NO_GRASP = "no grasp"  # an object its predictor gave no grasp (the association found none)
+OUTCOMES = (*GRASP_OUTCOMES, NO_GRASP)
+
+
+@dataclass(frozen=True)
+class ProbeScore:
+    """One predictor on the true boxes: counts of :data:`OUTCOMES` per object, the orientation
+    errors (degrees) of its grasps that overlap one of their object's rectangles and, for a
+    predictor of OOGNet's codes, the grasp loss per part against the nearest-rule target
+    ``(N, 5)`` and against the best-fitting rectangle ``(N,)`` (``None`` otherwise)."""
+
+    outcomes: dict[str, int]
+    angle_errors_deg: np.ndarray
+    loss_parts: np.ndarray | None = None
+    loss_best: np.ndarray | None = None
+
+    @property
+    def n_objects(self) -> int:
+        return sum(self.outcomes.values())
+
+    @property
+    def success(self) -> float:
+        """Fraction of objects whose grasp passes the rectangle metric (eq. 4.18)."""
+        return self.outcomes["correct"] / self.n_objects if self.n_objects else math.nan
+
+
+def grasp_outcomes(grasps: Iterable[np.ndarray | None], rectangles: Iterable[np.ndarray],
+                   ) -> tuple[dict[str, int], np.ndarray]:
+    """Per object its grasp ``(5,)`` (``None``: none given) against its rectangles ``(M, 5)``,
+    both in the stored image's pixels -> counts of :data:`OUTCOMES` and the orientation errors
+    (degrees) of the grasps that overlap a rectangle
+    (:func:`oognet.metrics.rectangle.grasp_outcome_and_angle_error`)."""
+    counts = dict.fromkeys(OUTCOMES, 0)
+    errors = []
+    for grasp, rects in zip(grasps, rectangles, strict=True):
+        if grasp is None:
+            counts[NO_GRASP] += 1
+            continue
+        outcome, error = grasp_outcome_and_angle_error(grasp, rects)
+        counts[outcome] += 1
+        if not math.isnan(error):
+            errors.append(math.degrees(error))
+    return counts, np.array(errors, dtype=float)
+
+
+def score_codes(model: OOGNet, frames: Sequence[TrueBoxes], codes: Sequence[Tensor]
+                ) -> ProbeScore:
+    """Score normalised codes ``(R, D)``, one tensor per frame, of the frames' objects."""
+    heads = model.roi_heads
+    period, bins = heads.angle_period(), heads.grasp_coder.angle_bins
+    grasps, rectangles, parts, best = [], [], [], []
+    for frame, c in zip(frames, codes, strict=True):
+        grasps.extend(decode_in_image(model, frame, c))
+        rectangles.extend(frame.rectangles)
+        parts.append(grasp_loss_parts(c, frame.nearest, period, bins))
+        target = best_grasp_codes(c, frame.candidates, frame.mask, period, bins)
+        best.append(grasp_loss(c, target, period, bins))
+    outcomes, errors = grasp_outcomes(grasps, rectangles)
+    return ProbeScore(outcomes, errors, torch.cat(parts).double().numpy(),
+                      torch.cat(best).double().numpy())
+
+
+@torch.no_grad()
+def probe_true_boxes(model: OOGNet, test: Iterable[Sample], train: Iterable[Sample],
+                     num_classes: int) -> dict[str, ProbeScore]:
+    """:data:`PREDICTORS` scored on the true boxes of the ``test`` samples; ``train`` gives the
+    class means (:func:`class_mean_codes`). The model is put in eval mode."""
+    model.eval()
+    overall, per_class = class_mean_codes(model, (true_boxes(model, s)[0] for s in train),
+                                          num_classes)
+    frames, predicted = [], []
+    for s in test:
+        frame, image = true_boxes(model, s)
+        features = model.backbone(image)
+        predicted.append(model.roi_heads.grasp_codes(features, [frame.rois],
+                                                     [frame.input_size], [frame.labels]))
+        frames.append(frame)
+    if not frames:
+        raise ValueError("probe_true_boxes needs at least one test image")
+    return {
+        "OOGNet": score_codes(model, frames, predicted),
+        "training mean": score_codes(model, frames, [overall.expand_as(f.nearest)
+                                                     for f in frames]),
+        "class mean": score_codes(model, frames, [per_class[f.labels - 1] for f in frames]),
+    }
+
+
+def probe_rows(scores: dict[str, ProbeScore]) -> list[dict[str, float | int | str]]:
+    """One table row per predictor: objects, outcome shares (%; ``correct_pct`` is the success
+    rate), median orientation error of the overlapping grasps (degrees), and, NaN for a
+    predictor without codes, the mean loss per part and in all against the nearest-rule target
+    and the mean loss against the best-fitting rectangle."""
+    rows = []
+    for name, s in scores.items():
+        n = max(s.n_objects, 1)
+        row: dict[str, float | int | str] = {"predictor": name, "objects": s.n_objects}
+        row.update({f"{o.replace(' ', '_')}_pct": 100 * s.outcomes[o] / n for o in OUTCOMES})
+        row["median_angle_error_deg"] = (float(np.median(s.angle_errors_deg))
+                                         if len(s.angle_errors_deg) else math.nan)
+        parts = (np.full((1, len(GRASP_LOSS_PARTS)), math.nan) if s.loss_parts is None
+                 else s.loss_parts)
+        row.update({f"loss_{p}": float(parts[:, i].mean())
+                    for i, p in enumerate(GRASP_LOSS_PARTS)})
+        row["loss_nearest"] = float(parts.sum(axis=1).mean())
+        row["loss_best"] = math.nan if s.loss_best is None else float(s.loss_best.mean())
+        rows.append(row)
+    return rows

@@ -1,0 +1,85 @@
+"""scripts/grasps_on_true_boxes.py on a ``scripts/table_4_4.py --tiny`` run of a toy dataset:
+every predictor scores every test object once, OOGNet's rows carry the grasp loss and
+GR-ConvNet's do not, the outputs are written, and bad paths are named."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from oognet.data.dataset import GraspDataset
+from oognet.model.grasp_probe import OUTCOMES, PREDICTORS
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _script(name: str):
+    """scripts/<name>.py as a module (registered, as dataclasses need)."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory, boxes_dataset) -> tuple[Path, Path, Path]:
+    """A Table 4.4 ``--tiny`` run with OOGNet and Faster R-CNN + GR-ConvNet: (run, ckpt, root)."""
+    tmp = tmp_path_factory.mktemp("true_boxes")
+    root = boxes_dataset(tmp / "boxes", n_images=6)
+    run, ckpt = tmp / "run", tmp / "ckpt"
+    _script("table_4_4").main(["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt),
+                               "--no-progress", "--num-threads", "1", "--device", "cpu",
+                               "--rows", "grconvnet_rgbd", "oognet", "--out", str(run)])
+    return run, ckpt, root
+
+
+@pytest.mark.slow
+def test_every_predictor_scores_every_test_object(tiny_run, capsys):
+    run, _, root = tiny_run
+    rows = _script("grasps_on_true_boxes").main(["--run", str(run), "--num-threads", "1"])
+    out = run / "true_boxes"
+    settings = json.loads((run / "settings.json").read_text())
+    test = GraspDataset(root, settings["test_ids"])
+    n_objects = sum(len(set(test[i]["target"]["grasp_object"].tolist()))
+                    for i in range(len(test)))
+    names = [r["predictor"] for r in rows]
+    assert names[:3] == list(PREDICTORS) and names[3].startswith("Faster R-CNN + GR-ConvNet")
+    with (out / "grasps_on_true_boxes.csv").open() as f:
+        written = list(csv.DictReader(f))
+    assert [r["predictor"] for r in written] == names
+    for r in rows:
+        assert r["objects"] == n_objects > 0
+        shares = sum(r[f"{o.replace(' ', '_')}_pct"] for o in OUTCOMES)
+        assert shares == pytest.approx(100.0)
+    for r in rows[:3]:  # OOGNet's codes: a loss, its parts summing to it, best <= nearest
+        parts = sum(r[f"loss_{p}"] for p in ("x", "y", "w", "h", "angle"))
+        assert r["loss_nearest"] == pytest.approx(parts) and r["no_grasp_pct"] == 0.0
+        assert r["loss_best"] <= r["loss_nearest"] + 1e-9
+    assert math.isnan(rows[3]["loss_nearest"]) and math.isnan(rows[3]["loss_best"])
+    record = json.loads((out / "settings.json").read_text())
+    assert record["source_run"]["test_ids"] == settings["test_ids"]
+    assert record["oognet_checkpoint"].endswith("oognet.pt") and record["code"]
+    assert "| predictor | objects | correct % |" in (out / "grasps_on_true_boxes.md").read_text()
+    assert "Grasps on the true boxes of" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path):
+    run, _, root = tiny_run
+    script = _script("grasps_on_true_boxes")
+    with pytest.raises(FileNotFoundError, match="settings.json not found"):
+        script.main(["--run", str(tmp_path)])
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(FileNotFoundError, match="no OOGNet checkpoint in"):
+        script.main(["--run", str(run), "--checkpoint-dir", str(empty)])
+    with pytest.raises(FileNotFoundError, match="name it with --root"):
+        script.main(["--run", str(run), "--root", str(tmp_path / "nowhere")])
