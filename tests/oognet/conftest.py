@@ -1,8 +1,11 @@
-"""Shared fixtures of the grasp tests: one torch thread, and a toy grasp dataset writer."""
+"""Shared fixtures of the grasp tests: one torch thread, a toy grasp dataset writer, and
+the scripts under test as modules."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -12,6 +15,7 @@ import torch
 
 from oognet.data.format import DatasetWriter
 
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 TOY_H, TOY_W = 96, 128
 TOY_COLOURS = {1: (220, 40, 40), 2: (40, 60, 220)}
 
@@ -56,3 +60,20 @@ def write_boxes_dataset(root: Path, n_images: int = 10, seed: int = 0) -> Path:
 def boxes_dataset() -> Callable[..., Path]:
     """:func:`write_boxes_dataset`, for tests and module-scoped fixtures."""
     return write_boxes_dataset
+
+
+def load_script(name: str):
+    """``scripts/<name>.py`` as a module, loaded once and registered in :data:`sys.modules`
+    (its dataclasses need that)."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+@pytest.fixture(scope="session")
+def script_module() -> Callable[[str], object]:
+    """:func:`load_script`, for tests and module-scoped fixtures."""
+    return load_script

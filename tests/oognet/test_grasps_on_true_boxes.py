@@ -5,10 +5,8 @@ GR-ConvNet's do not, the outputs are written, and bad paths are named."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,35 +14,23 @@ import pytest
 from oognet.data.dataset import GraspDataset
 from oognet.model.grasp_probe import OUTCOMES, PREDICTORS
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _script(name: str):
-    """scripts/<name>.py as a module (registered, as dataclasses need)."""
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory, boxes_dataset) -> tuple[Path, Path, Path]:
+def tiny_run(tmp_path_factory, boxes_dataset, script_module) -> tuple[Path, Path, Path]:
     """A Table 4.4 ``--tiny`` run with OOGNet and Faster R-CNN + GR-ConvNet: (run, ckpt, root)."""
     tmp = tmp_path_factory.mktemp("true_boxes")
     root = boxes_dataset(tmp / "boxes", n_images=6)
     run, ckpt = tmp / "run", tmp / "ckpt"
-    _script("table_4_4").main(["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt),
+    script_module("table_4_4").main(["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt),
                                "--no-progress", "--num-threads", "1", "--device", "cpu",
                                "--rows", "grconvnet_rgbd", "oognet", "--out", str(run)])
     return run, ckpt, root
 
 
 @pytest.mark.slow
-def test_every_predictor_scores_every_test_object(tiny_run, capsys):
+def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_module):
     run, _, root = tiny_run
-    rows = _script("grasps_on_true_boxes").main(["--run", str(run), "--num-threads", "1"])
+    rows = script_module("grasps_on_true_boxes").main(["--run", str(run), "--num-threads", "1"])
     out = run / "true_boxes"
     settings = json.loads((run / "settings.json").read_text())
     test = GraspDataset(root, settings["test_ids"])
@@ -72,9 +58,9 @@ def test_every_predictor_scores_every_test_object(tiny_run, capsys):
 
 
 @pytest.mark.slow
-def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path):
+def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path, script_module):
     run, _, root = tiny_run
-    script = _script("grasps_on_true_boxes")
+    script = script_module("grasps_on_true_boxes")
     with pytest.raises(FileNotFoundError, match="settings.json not found"):
         script.main(["--run", str(tmp_path)])
     empty = tmp_path / "empty"

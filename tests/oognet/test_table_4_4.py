@@ -10,32 +10,22 @@ import importlib.util
 import json
 import math
 import platform
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
-ROOT = Path(__file__).resolve().parents[2]
 
-
-
-def _table_module():
-    """scripts/table_4_4.py as a module (registered, as its dataclasses need)."""
-    if "table_4_4" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("table_4_4",
-                                                      ROOT / "scripts" / "table_4_4.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["table_4_4"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["table_4_4"]
+@pytest.fixture
+def table(script_module):
+    """scripts/table_4_4.py as a module."""
+    return script_module("table_4_4")
 
 
 @pytest.mark.slow
-def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, boxes_dataset):
-    table = _table_module()
+def test_tiny_run_writes_every_output_and_reuses_checkpoints(table, tmp_path, capsys,
+                                                             boxes_dataset):
     root = boxes_dataset(tmp_path / "boxes", n_images=6)
     ckpt = tmp_path / "ckpt"
     args = ["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt), "--no-progress",
@@ -99,8 +89,7 @@ def test_tiny_run_writes_every_output_and_reuses_checkpoints(tmp_path, capsys, b
                                                     ("grconvnet_rgbd", "oognet")}
 
 
-def test_detections_per_image_is_the_mean_count_after_nms():
-    table = _table_module()
+def test_detections_per_image_is_the_mean_count_after_nms(table):
 
     def preds(n: int):
         return table.Predictions(boxes=np.zeros((n, 4)), labels=np.zeros(n, int),
@@ -112,8 +101,7 @@ def test_detections_per_image_is_the_mean_count_after_nms():
     assert math.isnan(table.detections_per_image([]))
 
 
-def test_checkpoint_trained_otherwise_is_refused(tmp_path):
-    table = _table_module()
+def test_checkpoint_trained_otherwise_is_refused(table, tmp_path):
     path = tmp_path / "m.pt"
     build = lambda: torch.nn.Linear(2, 1)  # noqa: E731
     table.load_or_train(path, {"seed": 0, "lr": 0.1}, build, lambda m: [1.0], "cpu")
@@ -139,8 +127,7 @@ class _ReplayDetector(torch.nn.Module):
                  "scores": torch.ones(len(t["labels"]))}]
 
 
-def test_detector_learning_rate_is_chosen_on_validation_box_ap50(tmp_path, boxes_dataset):
-    table = _table_module()
+def test_detector_learning_rate_is_chosen_on_validation_box_ap50(table, tmp_path, boxes_dataset):
     from oognet.data.dataset import GraspDataset
 
     val = GraspDataset(boxes_dataset(tmp_path / "boxes", n_images=4))
@@ -167,8 +154,7 @@ def test_detector_learning_rate_is_chosen_on_validation_box_ap50(tmp_path, boxes
 
 
 @pytest.mark.slow
-def test_oognet_learning_rate_is_chosen_on_validation_mapg(tmp_path, capsys, boxes_dataset):
-    table = _table_module()
+def test_oognet_learning_rate_is_chosen_on_validation_mapg(table, tmp_path, capsys, boxes_dataset):
     root = boxes_dataset(tmp_path / "boxes", n_images=6)
     ckpt, out = tmp_path / "ckpt", tmp_path / "run"
     args = ["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt), "--no-progress",
@@ -194,8 +180,7 @@ def test_oognet_learning_rate_is_chosen_on_validation_mapg(tmp_path, capsys, box
                     "--override", "model.optimizer.lr=0.001"])
 
 
-def test_input_size_reaches_every_model():
-    table = _table_module()
+def test_input_size_reaches_every_model(table):
     cpu = table.PROFILES["cpu"]
     assert table.with_input_size(cpu, None) is cpu
     p = table.with_input_size(cpu, 224)
@@ -210,8 +195,7 @@ def test_input_size_reaches_every_model():
         table.with_input_size(cpu, 16)
 
 
-def test_cpu_model_names_generation_and_kernels(tmp_path):
-    table = _table_module()
+def test_cpu_model_names_generation_and_kernels(table, tmp_path):
     info = tmp_path / "cpuinfo"
     info.write_text("processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\n"
                     "model name\t: AMD EPYC\nprocessor\t: 1\nmodel name\t: other\n")
@@ -220,8 +204,7 @@ def test_cpu_model_names_generation_and_kernels(tmp_path):
     assert table.cpu_model(tmp_path / "absent").endswith(f"(torch kernels {kernels})")
 
 
-def test_images_hash_follows_pixels_not_annotations(tmp_path, boxes_dataset):
-    table = _table_module()
+def test_images_hash_follows_pixels_not_annotations(table, tmp_path, boxes_dataset):
     root = boxes_dataset(tmp_path / "boxes", n_images=2)
     first = table.images_sha256(root)
     assert len(first) == 64 and table.images_sha256(root) == first
@@ -234,8 +217,7 @@ def test_images_hash_follows_pixels_not_annotations(tmp_path, boxes_dataset):
     assert table.images_sha256(root) != first
 
 
-def test_package_versions_name_what_is_missing(monkeypatch):
-    table = _table_module()
+def test_package_versions_name_what_is_missing(table, monkeypatch):
     monkeypatch.setattr(table, "PROVENANCE_PACKAGES", ("numpy", "no-such-package-here"))
     versions = table.package_versions()
     assert versions == {"python": platform.python_version(), "numpy": np.__version__,

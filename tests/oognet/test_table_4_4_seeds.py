@@ -5,26 +5,19 @@ field and folder at fault."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
 BASELINE = "Faster-RCNN (RGB) + GR-ConvNet (RGB-D)"
 
 
-def _seeds_module():
-    if "table_4_4_seeds" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "table_4_4_seeds", ROOT / "scripts" / "table_4_4_seeds.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["table_4_4_seeds"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["table_4_4_seeds"]
+@pytest.fixture
+def seeds(script_module):
+    """scripts/table_4_4_seeds.py as a module."""
+    return script_module("table_4_4_seeds")
 
 
 def _write_run(folder: Path, seed: int, baseline_mapg: float, oognet_mapg: float,
@@ -54,8 +47,7 @@ def _write_run(folder: Path, seed: int, baseline_mapg: float, oognet_mapg: float
     return folder
 
 
-def test_statistics_and_paired_differences_match_hand_computation(tmp_path, capsys):
-    seeds = _seeds_module()
+def test_statistics_and_paired_differences_match_hand_computation(seeds, tmp_path, capsys):
     runs = [_write_run(tmp_path / "s2", 2, 10.0, 16.0),  # given out of seed order
             _write_run(tmp_path / "s0", 0, 16.0, 13.0),
             _write_run(tmp_path / "s1", 1, 10.0, 17.0)]
@@ -89,8 +81,7 @@ def test_statistics_and_paired_differences_match_hand_computation(tmp_path, caps
             "from configs/, as the record predates settings.json 'detector_lr').") in text
 
 
-def test_images_hashes_are_listed_per_seed_only_when_they_differ(tmp_path):
-    seeds = _seeds_module()
+def test_images_hashes_are_listed_per_seed_only_when_they_differ(seeds, tmp_path):
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0, images_sha256="12" * 32)
     b = _write_run(tmp_path / "b", 1, 11.0, 12.0, images_sha256="12" * 32)
     same = seeds.main([str(a), str(b), "--out", str(tmp_path / "same")])
@@ -103,13 +94,12 @@ def test_images_hashes_are_listed_per_seed_only_when_they_differ(tmp_path):
     assert "differ between runs: seed 0: 12121212, seed 3: not recorded." in partly
 
 
-def test_describe_of_one_value_has_no_spread():
-    d = _seeds_module().describe([4.0])
+def test_describe_of_one_value_has_no_spread(seeds):
+    d = seeds.describe([4.0])
     assert d["mean"] == d["min"] == d["max"] == 4.0 and math.isnan(d["sd"])
 
 
-def test_t_interval_of_equal_values_is_the_value():
-    seeds = _seeds_module()
+def test_t_interval_of_equal_values_is_the_value(seeds):
     assert seeds.t_interval([1.5, 1.5, 1.5]) == (1.5, 1.5)
     low, high = seeds.t_interval([1.0, 3.0])  # mean 2, sem 1, t(0.975, 1 dof) = 12.7062
     assert (low, high) == pytest.approx((2 - 12.7062, 2 + 12.7062), abs=1e-3)
@@ -129,8 +119,7 @@ def test_t_interval_of_equal_values_is_the_value():
                                                                    "0.0003": 8.1}}},
      "OOGNet's learning rate"),
 ])
-def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, named):
-    seeds = _seeds_module()
+def test_runs_that_differ_in_more_than_the_seed_are_refused(seeds, tmp_path, change, named):
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
     b = _write_run(tmp_path / "b", 1, 11.0, 12.0, **change)
     with pytest.raises(ValueError, match=named) as err:
@@ -139,8 +128,7 @@ def test_runs_that_differ_in_more_than_the_seed_are_refused(tmp_path, change, na
     assert not (tmp_path / "out").exists()  # nothing written for a refused comparison
 
 
-def test_the_detector_rate_kept_counts_not_how_it_was_found(tmp_path):
-    seeds = _seeds_module()
+def test_the_detector_rate_kept_counts_not_how_it_was_found(seeds, tmp_path):
     grid = {"lr": 3e-4, "given": [1e-3, 3e-4, 1e-4],
             "val_box_ap50": {"0.001": 30.0, "0.0003": 60.0, "0.0001": 50.0}}
     given = _write_run(tmp_path / "a", 0, 10.0, 12.0,
@@ -155,8 +143,7 @@ def test_the_detector_rate_kept_counts_not_how_it_was_found(tmp_path):
     assert "0.0003" in str(err.value) and "0.001" in str(err.value) and str(other) in str(err.value)
 
 
-def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
-    seeds = _seeds_module()
+def test_the_oognet_rate_kept_counts_not_how_it_was_found(seeds, tmp_path):
     grid = {"lr": 1e-3, "given": [1e-3, 3e-4], "val_mapg": {"0.001": 9.0, "0.0003": 8.0}}
     old = _write_run(tmp_path / "a", 0, 10.0, 12.0)  # no 'oognet_lr': oognet_cpu's 1e-3
     chosen = _write_run(tmp_path / "b", 1, 11.0, 12.0, oognet_lr=grid,
@@ -179,8 +166,7 @@ def test_the_oognet_rate_kept_counts_not_how_it_was_found(tmp_path):
     assert "0.0003" in str(err.value) and str(given) in str(err.value)
 
 
-def test_an_old_record_whose_overrides_do_not_compose_is_named(tmp_path):
-    seeds = _seeds_module()
+def test_an_old_record_whose_overrides_do_not_compose_is_named(seeds, tmp_path):
     gone = ("model.no_such_key=1",)  # a key configs/ no longer has
     runs = [_write_run(tmp_path / "a", 0, 10.0, 12.0, more_overrides=gone),
             _write_run(tmp_path / "b", 1, 11.0, 12.0, more_overrides=gone)]
@@ -189,16 +175,14 @@ def test_an_old_record_whose_overrides_do_not_compose_is_named(tmp_path):
     assert any(str(run / "settings.json") in str(err.value) for run in runs)  # the file
 
 
-def test_progress_bar_and_dataset_path_overrides_do_not_count(tmp_path):
-    seeds = _seeds_module()
+def test_progress_bar_and_dataset_path_overrides_do_not_count(seeds, tmp_path):
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
     b = _write_run(tmp_path / "b", 1, 11.0, 12.0,
                    more_overrides=("trainer.enable_progress_bar=false",))
     seeds.check_comparable([seeds.load_run(a), seeds.load_run(b)])
 
 
-def test_a_repeated_seed_and_a_missing_file_are_named(tmp_path):
-    seeds = _seeds_module()
+def test_a_repeated_seed_and_a_missing_file_are_named(seeds, tmp_path):
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
     b = _write_run(tmp_path / "b", 0, 11.0, 12.0)
     with pytest.raises(ValueError, match="seed 0 appears in more than one run"):
@@ -208,8 +192,7 @@ def test_a_repeated_seed_and_a_missing_file_are_named(tmp_path):
         seeds.load_run(b)
 
 
-def test_a_bad_cell_names_file_line_and_column(tmp_path):
-    seeds = _seeds_module()
+def test_a_bad_cell_names_file_line_and_column(seeds, tmp_path):
     a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
     text = (a / "table_4_4.csv").read_text().replace("13.0", "fast", 1)
     (a / "table_4_4.csv").write_text(text)
