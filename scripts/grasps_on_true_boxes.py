@@ -16,7 +16,9 @@ box and class of every test object that has grasp rectangles:
 
 Printed and written into ``--out`` (default ``RUN/true_boxes``): ``grasps_on_true_boxes.csv``
 and ``.md`` (outcome shares under the rectangle metric, eq. 4.18; OOGNet's grasp loss per part,
-eq. 4.9) and ``settings.json`` (the arguments, the source run's settings, this code's commit).
+eq. 4.9), the same per class (``grasps_on_true_boxes_per_class.csv``; ``.md`` and ``.png``:
+the share grasped correctly per class and predictor) and ``settings.json`` (the arguments, the
+source run's settings, this code's commit).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from matplotlib.figure import Figure
 
 from oognet.baselines.association import associate
 from oognet.baselines.common import predict_grasps
@@ -40,13 +43,14 @@ from oognet.model.grasp_probe import (
     OUTCOMES,
     ProbeScore,
     grasp_outcomes,
+    per_class_rows,
     probe_rows,
     probe_true_boxes,
     true_boxes,
 )
 from oognet.model.loss import GRASP_LOSS_PARTS
 from oognet.provenance import code_version
-from oognet.training import atomic_write_text, write_csv
+from oognet.training import atomic_write, atomic_write_text, write_csv
 
 GRCONVNET_ROW = "Faster R-CNN + GR-ConvNet (its grasps, 4.7.3 association)"
 GRCONVNET_KEYS = ("in_channels", "channels", "plate_height_frac", "balanced_loss")
@@ -113,15 +117,16 @@ def grconvnet_on_true_boxes(model: GRConvNet, spec: dict[str, Any], oognet: OOGN
                             samples: Iterable[Sample]) -> ProbeScore:
     """GR-ConvNet's grasps associated with each test object's true box (4.7.3); an object that
     the association leaves without a grasp counts as ``"no grasp"``."""
-    grasps, rectangles = [], []
+    grasps, rectangles, labels = [], [], []
     for s in samples:
         frame, _ = true_boxes(oognet, s)  # the same objects as OOGNet's rows
         g, scores = predict_grasps(model, [s], spec["modality"], int(spec["input_size"]))[0]
         p = associate(frame.boxes, frame.labels, torch.ones(len(frame.labels)), g, scores)
         grasps.extend(list(p.grasps) if len(p.boxes) else [None] * len(frame.labels))
         rectangles.extend(frame.rectangles)
+        labels.append(frame.labels)
     outcomes, errors = grasp_outcomes(grasps, rectangles)
-    return ProbeScore(outcomes, errors)
+    return ProbeScore(outcomes, torch.cat(labels).numpy(), errors)
 
 
 def markdown(rows: list[dict[str, Any]], n_images: int) -> str:
@@ -141,6 +146,38 @@ def markdown(rows: list[dict[str, Any]], n_images: int) -> str:
                  num(r["loss_nearest"], 3), num(r["loss_best"], 3)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def per_class_markdown(rows: list[dict[str, Any]]) -> str:
+    """Objects and share grasped correctly (%) per class (rows) and predictor (columns)."""
+    predictors = list(dict.fromkeys(r["predictor"] for r in rows))
+    correct = {(r["class"], r["predictor"]): r["correct_pct"] for r in rows}
+    objects = {r["class"]: r["objects"] for r in rows}
+    lines = ["Correct grasps (%, rectangle metric, eq. 4.18) on the true boxes, per class", "",
+             "| class | objects | " + " | ".join(predictors) + " |",
+             "|" + "---|" * (len(predictors) + 2)]
+    lines += [f"| {c} | {n} | " + " | ".join(f"{correct[c, p]:.1f}" for p in predictors) + " |"
+              for c, n in objects.items()]
+    return "\n".join(lines) + "\n"
+
+
+def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
+    """Horizontal bars of the share grasped correctly per class, one bar per predictor."""
+    predictors = list(dict.fromkeys(r["predictor"] for r in rows))
+    classes = list(dict.fromkeys(r["class"] for r in rows))
+    correct = {(r["class"], r["predictor"]): r["correct_pct"] for r in rows}
+    fig = Figure(figsize=(7.0, 1.2 + 0.42 * len(classes)), layout="constrained")
+    ax = fig.subplots()
+    height = 0.8 / len(predictors)
+    for i, p in enumerate(predictors):
+        ax.barh([k + (i - (len(predictors) - 1) / 2) * height for k in range(len(classes))],
+                [correct[c, p] for c in classes], height=height, label=p)
+    ax.set_yticks(range(len(classes)), classes)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 100)
+    ax.set_xlabel("grasped correctly on the true box (%)")
+    ax.legend(fontsize="small", loc="lower right")
+    return fig
 
 
 def samples(dataset: GraspDataset) -> Iterator[Sample]:
@@ -169,9 +206,17 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     rows = probe_rows(scores)
     table = markdown(rows, len(test))
     print(table)
+    class_rows = per_class_rows(scores, settings["classes"])
+    class_table = per_class_markdown(class_rows)
+    print(class_table)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "grasps_on_true_boxes.csv", rows)
     atomic_write_text(out / "grasps_on_true_boxes.md", table)
+    write_csv(out / "grasps_on_true_boxes_per_class.csv", class_rows)
+    atomic_write_text(out / "grasps_on_true_boxes_per_class.md", class_table)
+    figure = per_class_figure(class_rows)
+    atomic_write(out / "grasps_on_true_boxes_per_class.png",
+                 lambda path: figure.savefig(path, dpi=120, format="png"))
     record = {"arguments": {k: None if v is None else str(v) for k, v in vars(args).items()},
               "dataset": str(root), "oognet_checkpoint": str(oognet_path),
               "grconvnet_checkpoint": str(grconvnet_path) if grconvnet_path.is_file() else None,

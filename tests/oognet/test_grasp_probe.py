@@ -15,8 +15,10 @@ from oognet.model.grasp_probe import (
     NO_GRASP,
     OUTCOMES,
     PREDICTORS,
+    ProbeScore,
     class_mean_codes,
     grasp_outcomes,
+    per_class_rows,
     probe_rows,
     probe_true_boxes,
     score_codes,
@@ -125,12 +127,37 @@ def test_class_mean_is_exact_where_a_class_has_one_grasp_and_the_pooled_mean_tur
     assert (pooled.loss_parts[:, 4] > 0).all()
 
 
+def test_per_class_rows_tell_the_classes_a_predictor_grasps_apart():
+    """Exact codes for class 1's objects and the pooled mean (40° off) for class 2's: all of
+    class 1 and none of class 2 correct; a class without test objects is left out."""
+    model = small_model()
+    model.set_target_stats(fit_target_stats([s["target"] for s in scenes()],
+                                            model.roi_heads.grasp_coder))
+    model.eval()
+    frames = [true_boxes(model, s)[0] for s in scenes()]
+    overall, _ = class_mean_codes(model, frames, 2)
+    mixed = score_codes(model, frames, [f.nearest if int(f.labels[0]) == 1
+                                        else overall.expand_as(f.nearest) for f in frames])
+    exact = score_codes(model, frames, [f.nearest for f in frames])
+    rows = per_class_rows({"mixed": mixed, "exact": exact}, ["cube", "mug", "duck"])
+    assert [(r["class"], r["predictor"]) for r in rows] == [
+        ("cube", "mixed"), ("cube", "exact"), ("mug", "mixed"), ("mug", "exact")]
+    assert [r["objects"] for r in rows] == [2, 2, 2, 2]
+    assert [r["correct_pct"] for r in rows] == [100.0, 100.0, 0.0, 100.0]
+    assert rows[2]["angle_pct"] == 100.0 and rows[2]["loss_angle"] > 0
+    assert rows[0]["loss_nearest"] == pytest.approx(0.0, abs=1e-5)
+
+
 def test_outcomes_count_a_missing_grasp_and_rows_give_shares():
     rect = np.array([[50.0, 50.0, 20.0, 20.0, 0.0]])  # turned 1 rad, still overlaps
-    counts, errors = grasp_outcomes([rect[0], None, rect[0] + [0, 0, 0, 0, 1.0]], [rect] * 3)
-    assert counts == {"correct": 1, "angle": 1, "overlap": 0, "both": 0, NO_GRASP: 1}
-    assert list(counts) == list(OUTCOMES)
-    assert errors == pytest.approx([0.0, math.degrees(1.0)])
+    outcome, errors = grasp_outcomes([rect[0], None, rect[0] + [0, 0, 0, 0, 1.0]], [rect] * 3)
+    assert outcome.tolist() == ["correct", NO_GRASP, "angle"]
+    assert errors[[0, 2]] == pytest.approx([0.0, math.degrees(1.0)]) and math.isnan(errors[1])
+    score = ProbeScore(outcome, np.array([1, 1, 2]), errors)
+    assert score.outcomes == {"correct": 1, "angle": 1, "overlap": 0, "both": 0, NO_GRASP: 1}
+    assert list(score.outcomes) == list(OUTCOMES)
+    assert score.angle_errors_deg == pytest.approx([0.0, math.degrees(1.0)])
+    assert score.of_class(1).outcome.tolist() == ["correct", NO_GRASP]
     model = small_model().eval()
     frames = [true_boxes(model, s)[0] for s in scenes()]
     rows = probe_rows({"exact": score_codes(model, frames, [f.nearest for f in frames])})

@@ -54,7 +54,17 @@ def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_modul
     assert record["source_run"]["test_ids"] == settings["test_ids"]
     assert record["oognet_checkpoint"].endswith("oognet.pt") and record["code"]
     assert "| predictor | objects | correct % |" in (out / "grasps_on_true_boxes.md").read_text()
-    assert "Grasps on the true boxes of" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "Grasps on the true boxes of" in printed and "per class" in printed
+    with (out / "grasps_on_true_boxes_per_class.csv").open() as f:
+        per_class = list(csv.DictReader(f))
+    for name, r in zip(names, rows, strict=True):  # each object counted in its one class
+        of_predictor = [c for c in per_class if c["predictor"] == name]
+        assert sum(int(c["objects"]) for c in of_predictor) == r["objects"]
+        assert set(c["class"] for c in of_predictor) <= set(settings["classes"])
+        correct = sum(float(c["correct_pct"]) * int(c["objects"]) for c in of_predictor)
+        assert correct / r["objects"] == pytest.approx(r["correct_pct"])
+    assert (out / "grasps_on_true_boxes_per_class.png").read_bytes()[:4] == b"\x89PNG"
 
 
 @pytest.mark.slow

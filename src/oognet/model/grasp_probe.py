@@ -146,43 +146,58 @@ OUTCOMES = (*GRASP_OUTCOMES, NO_GRASP)
 
 @dataclass(frozen=True)
 class ProbeScore:
-    """One predictor on the true boxes: counts of :data:`OUTCOMES` per object, the orientation
-    errors (degrees) of its grasps that overlap one of their object's rectangles and, for a
-    predictor of OOGNet's codes, the grasp loss per part against the nearest-rule target
-    ``(N, 5)`` and against the best-fitting rectangle ``(N,)`` (``None`` otherwise)."""
+    """One predictor on the true boxes, per object ``(N,)``: its outcome (one of
+    :data:`OUTCOMES`), its class, and its grasp's orientation error in degrees (NaN where the
+    grasp overlaps none of its object's rectangles or none was given); for a predictor of
+    OOGNet's codes, the grasp loss per part against the nearest-rule target ``(N, 5)`` and
+    against the best-fitting rectangle ``(N,)`` (``None`` otherwise)."""
 
-    outcomes: dict[str, int]
-    angle_errors_deg: np.ndarray
+    outcome: np.ndarray
+    labels: np.ndarray
+    angle_error_deg: np.ndarray
     loss_parts: np.ndarray | None = None
     loss_best: np.ndarray | None = None
 
     @property
+    def outcomes(self) -> dict[str, int]:
+        """Objects per outcome, in the order of :data:`OUTCOMES`."""
+        return {o: int((self.outcome == o).sum()) for o in OUTCOMES}
+
+    @property
+    def angle_errors_deg(self) -> np.ndarray:
+        """The orientation errors (degrees) of the grasps that overlap a rectangle."""
+        return self.angle_error_deg[~np.isnan(self.angle_error_deg)]
+
+    @property
     def n_objects(self) -> int:
-        return sum(self.outcomes.values())
+        return len(self.outcome)
 
     @property
     def success(self) -> float:
         """Fraction of objects whose grasp passes the rectangle metric (eq. 4.18)."""
         return self.outcomes["correct"] / self.n_objects if self.n_objects else math.nan
 
+    def of_class(self, label: int) -> ProbeScore:
+        """The objects of class ``label`` alone."""
+        keep = self.labels == label
+        return ProbeScore(self.outcome[keep], self.labels[keep], self.angle_error_deg[keep],
+                          None if self.loss_parts is None else self.loss_parts[keep],
+                          None if self.loss_best is None else self.loss_best[keep])
+
 
 def grasp_outcomes(grasps: Iterable[np.ndarray | None], rectangles: Iterable[np.ndarray],
-                   ) -> tuple[dict[str, int], np.ndarray]:
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Per object its grasp ``(5,)`` (``None``: none given) against its rectangles ``(M, 5)``,
-    both in the stored image's pixels -> counts of :data:`OUTCOMES` and the orientation errors
-    (degrees) of the grasps that overlap a rectangle
-    (:func:`oognet.metrics.rectangle.grasp_outcome_and_angle_error`)."""
-    counts = dict.fromkeys(OUTCOMES, 0)
-    errors = []
+    both in the stored image's pixels -> its outcome (one of :data:`OUTCOMES`) and its
+    orientation error in degrees, NaN where the grasp overlaps no rectangle
+    (:func:`oognet.metrics.rectangle.grasp_outcome_and_angle_error`), each ``(N,)``."""
+    outcomes, errors = [], []
     for grasp, rects in zip(grasps, rectangles, strict=True):
-        if grasp is None:
-            counts[NO_GRASP] += 1
-            continue
-        outcome, error = grasp_outcome_and_angle_error(grasp, rects)
-        counts[outcome] += 1
-        if not math.isnan(error):
-            errors.append(math.degrees(error))
-    return counts, np.array(errors, dtype=float)
+        outcome, error = ((NO_GRASP, math.nan) if grasp is None
+                          else grasp_outcome_and_angle_error(grasp, rects))
+        outcomes.append(outcome)
+        errors.append(math.degrees(error))
+    return np.array(outcomes, dtype=object), np.array(errors, dtype=float)
 
 
 def score_codes(model: OOGNet, frames: Sequence[TrueBoxes], codes: Sequence[Tensor]
@@ -198,7 +213,8 @@ def score_codes(model: OOGNet, frames: Sequence[TrueBoxes], codes: Sequence[Tens
         target = best_grasp_codes(c, frame.candidates, frame.mask, period, bins)
         best.append(grasp_loss(c, target, period, bins))
     outcomes, errors = grasp_outcomes(grasps, rectangles)
-    return ProbeScore(outcomes, errors, torch.cat(parts).double().numpy(),
+    labels = torch.cat([f.labels for f in frames]).numpy()
+    return ProbeScore(outcomes, labels, errors, torch.cat(parts).double().numpy(),
                       torch.cat(best).double().numpy())
 
 
@@ -246,4 +262,17 @@ def probe_rows(scores: dict[str, ProbeScore]) -> list[dict[str, float | int | st
         row["loss_nearest"] = float(parts.sum(axis=1).mean())
         row["loss_best"] = math.nan if s.loss_best is None else float(s.loss_best.mean())
         rows.append(row)
+    return rows
+
+
+def per_class_rows(scores: dict[str, ProbeScore], class_names: Sequence[str]
+                   ) -> list[dict[str, float | int | str]]:
+    """:func:`probe_rows` of each class's objects, a ``"class"`` column first (class ``u`` is
+    ``class_names[u - 1]``): which objects a predictor grasps and which it misses. Classes
+    without test objects are left out."""
+    rows = []
+    for u, name in enumerate(class_names, start=1):
+        subset = {p: s.of_class(u) for p, s in scores.items()}
+        if any(s.n_objects for s in subset.values()):
+            rows.extend({"class": name, **r} for r in probe_rows(subset))
     return rows
