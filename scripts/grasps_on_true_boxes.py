@@ -166,7 +166,7 @@ def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
     predictors = list(dict.fromkeys(r["predictor"] for r in rows))
     classes = list(dict.fromkeys(r["class"] for r in rows))
     correct = {(r["class"], r["predictor"]): r["correct_pct"] for r in rows}
-    fig = Figure(figsize=(7.0, 1.2 + 0.42 * len(classes)), layout="constrained")
+    fig = Figure(figsize=(7.0, 1.6 + 0.42 * len(classes)), layout="constrained")
     ax = fig.subplots()
     height = 0.8 / len(predictors)
     for i, p in enumerate(predictors):
@@ -176,7 +176,7 @@ def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
     ax.set_xlabel("grasped correctly on the true box (%)")
-    ax.legend(fontsize="small", loc="lower right")
+    fig.legend(fontsize="small", loc="outside upper center", ncols=2)
     return fig
 
 
