@@ -148,10 +148,18 @@ def markdown(rows: list[dict[str, Any]], n_images: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def correct_by_class(rows: list[dict[str, Any]]
+                     ) -> tuple[list[str], list[str], dict[tuple[str, str], float]]:
+    """:func:`per_class_rows` -> its classes and predictors in order, and the share grasped
+    correctly (%) per (class, predictor)."""
+    return (list(dict.fromkeys(r["class"] for r in rows)),
+            list(dict.fromkeys(r["predictor"] for r in rows)),
+            {(r["class"], r["predictor"]): r["correct_pct"] for r in rows})
+
+
 def per_class_markdown(rows: list[dict[str, Any]]) -> str:
     """Objects and share grasped correctly (%) per class (rows) and predictor (columns)."""
-    predictors = list(dict.fromkeys(r["predictor"] for r in rows))
-    correct = {(r["class"], r["predictor"]): r["correct_pct"] for r in rows}
+    _, predictors, correct = correct_by_class(rows)
     objects = {r["class"]: r["objects"] for r in rows}
     lines = ["Correct grasps (%, rectangle metric, eq. 4.18) on the true boxes, per class", "",
              "| class | objects | " + " | ".join(predictors) + " |",
@@ -163,9 +171,7 @@ def per_class_markdown(rows: list[dict[str, Any]]) -> str:
 
 def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
     """Horizontal bars of the share grasped correctly per class, one bar per predictor."""
-    predictors = list(dict.fromkeys(r["predictor"] for r in rows))
-    classes = list(dict.fromkeys(r["class"] for r in rows))
-    correct = {(r["class"], r["predictor"]): r["correct_pct"] for r in rows}
+    classes, predictors, correct = correct_by_class(rows)
     fig = Figure(figsize=(7.0, 1.6 + 0.42 * len(classes)), layout="constrained")
     ax = fig.subplots()
     height = 0.8 / len(predictors)

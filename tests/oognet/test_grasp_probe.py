@@ -64,6 +64,15 @@ def small_model(**kwargs: object):
                   rois_per_image=32, rpn_post_nms_top_n=(100, 50), **kwargs)
 
 
+def fitted_model_and_frames():
+    """An untrained model in eval mode with the scenes' target statistics, and their frames."""
+    model = small_model()
+    model.set_target_stats(fit_target_stats([s["target"] for s in scenes()],
+                                            model.roi_heads.grasp_coder))
+    model.eval()
+    return model, [true_boxes(model, s)[0] for s in scenes()]
+
+
 def test_loss_parts_split_the_grasp_loss_by_parameter():
     target = torch.zeros(1, 5)
     pred = torch.tensor([[0.5, 0.0, 0.0, 2.0, math.pi + 0.2]])
@@ -110,11 +119,7 @@ def test_class_mean_is_exact_where_a_class_has_one_grasp_and_the_pooled_mean_tur
     """Every object of a class has the same box-relative grasp, so its class mean is exact;
     pooled over the two classes θ's circular mean is 0.7 rad, 40° from both: the right place and
     size with the wrong orientation ("angle"), and no loss but the angle term's."""
-    model = small_model()
-    model.set_target_stats(fit_target_stats([s["target"] for s in scenes()],
-                                            model.roi_heads.grasp_coder))
-    model.eval()
-    frames = [true_boxes(model, s)[0] for s in scenes()]
+    model, frames = fitted_model_and_frames()
     overall, per_class = class_mean_codes(model, frames, 2)
     std, mean = model.roi_heads.grasp_std[4], model.roi_heads.grasp_mean[4]
     assert float(overall[4] * std + mean) == pytest.approx(0.7, abs=1e-5)
@@ -130,11 +135,7 @@ def test_class_mean_is_exact_where_a_class_has_one_grasp_and_the_pooled_mean_tur
 def test_per_class_rows_tell_the_classes_a_predictor_grasps_apart():
     """Exact codes for class 1's objects and the pooled mean (40° off) for class 2's: all of
     class 1 and none of class 2 correct; a class without test objects is left out."""
-    model = small_model()
-    model.set_target_stats(fit_target_stats([s["target"] for s in scenes()],
-                                            model.roi_heads.grasp_coder))
-    model.eval()
-    frames = [true_boxes(model, s)[0] for s in scenes()]
+    model, frames = fitted_model_and_frames()
     overall, _ = class_mean_codes(model, frames, 2)
     mixed = score_codes(model, frames, [f.nearest if int(f.labels[0]) == 1
                                         else overall.expand_as(f.nearest) for f in frames])
