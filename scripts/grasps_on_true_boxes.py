@@ -17,7 +17,9 @@ box and class of every test object that has grasp rectangles:
 Printed and written into ``--out`` (default ``RUN/true_boxes``): ``grasps_on_true_boxes.csv``
 and ``.md`` (outcome shares under the rectangle metric, eq. 4.18; OOGNet's grasp loss per part,
 eq. 4.9), the same per class (``grasps_on_true_boxes_per_class.csv``; ``.md`` and ``.png``:
-the share grasped correctly per class and predictor) and ``settings.json`` (the arguments, the
+the share grasped correctly per class and predictor; each class also with the share of its
+training objects whose nearest-rule target is ambiguous in orientation,
+``oognet.model.grasp_probe.ambiguous_target_shares``) and ``settings.json`` (the arguments, the
 source run's settings, this code's commit).
 """
 
@@ -42,6 +44,7 @@ from oognet.model import OOGNet, load_oognet
 from oognet.model.grasp_probe import (
     OUTCOMES,
     ProbeScore,
+    ambiguous_target_shares,
     grasp_outcomes,
     per_class_rows,
     probe_rows,
@@ -129,10 +132,12 @@ def grconvnet_on_true_boxes(model: GRConvNet, spec: dict[str, Any], oognet: OOGN
     return ProbeScore(outcomes, torch.cat(labels).numpy(), errors)
 
 
-def markdown(rows: list[dict[str, Any]], n_images: int) -> str:
-    def num(v: float, digits: int = 1) -> str:
-        return "–" if isinstance(v, float) and math.isnan(v) else f"{v:.{digits}f}"
+def num(v: float, digits: int = 1) -> str:
+    """``v`` to ``digits`` decimals; a dash for NaN."""
+    return "–" if isinstance(v, float) and math.isnan(v) else f"{v:.{digits}f}"
 
+
+def markdown(rows: list[dict[str, Any]], n_images: int) -> str:
     head = ["predictor", "objects", *[f"{o} %" for o in OUTCOMES], "median angle error (°)",
             *[f"L {p}" for p in GRASP_LOSS_PARTS], "L nearest", "L best"]
     lines = [f"Grasps on the true boxes of {n_images} held-out images (outcomes under the "
@@ -158,27 +163,34 @@ def correct_by_class(rows: list[dict[str, Any]]
 
 
 def per_class_markdown(rows: list[dict[str, Any]]) -> str:
-    """Objects and share grasped correctly (%) per class (rows) and predictor (columns)."""
+    """Objects, the share of ambiguous training targets and the share grasped correctly (%)
+    per class (rows) and predictor (columns)."""
     _, predictors, correct = correct_by_class(rows)
-    objects = {r["class"]: r["objects"] for r in rows}
-    lines = ["Correct grasps (%, rectangle metric, eq. 4.18) on the true boxes, per class", "",
-             "| class | objects | " + " | ".join(predictors) + " |",
-             "|" + "---|" * (len(predictors) + 2)]
-    lines += [f"| {c} | {n} | " + " | ".join(f"{correct[c, p]:.1f}" for p in predictors) + " |"
-              for c, n in objects.items()]
+    objects = {r["class"]: (r["objects"], r["ambiguous_targets_pct"]) for r in rows}
+    lines = ["Correct grasps (%, rectangle metric, eq. 4.18) on the true boxes, per class; "
+             "ambiguous: training objects whose nearest-rule target has a rectangle turned 30° "
+             "or more almost as near the box centre (%)", "",
+             "| class | objects | ambiguous | " + " | ".join(predictors) + " |",
+             "|" + "---|" * (len(predictors) + 3)]
+    lines += [f"| {c} | {n} | {num(a, 0)} | " + " | ".join(f"{correct[c, p]:.1f}"
+                                                      for p in predictors) + " |"
+              for c, (n, a) in objects.items()]
     return "\n".join(lines) + "\n"
 
 
 def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
     """Horizontal bars of the share grasped correctly per class, one bar per predictor."""
     classes, predictors, correct = correct_by_class(rows)
+    ambiguous = {r["class"]: r["ambiguous_targets_pct"] for r in rows}
     fig = Figure(figsize=(7.0, 1.6 + 0.42 * len(classes)), layout="constrained")
     ax = fig.subplots()
     height = 0.8 / len(predictors)
     for i, p in enumerate(predictors):
         ax.barh([k + (i - (len(predictors) - 1) / 2) * height for k in range(len(classes))],
                 [correct[c, p] for c in classes], height=height, label=p)
-    ax.set_yticks(range(len(classes)), classes)
+    ax.set_yticks(range(len(classes)), [f"{c} ({num(ambiguous[c], 0)} %)"
+                                         for c in classes])
+    ax.set_ylabel("class (ambiguous training targets)")
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
     ax.set_xlabel("grasped correctly on the true box (%)")
@@ -212,7 +224,9 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     rows = probe_rows(scores)
     table = markdown(rows, len(test))
     print(table)
-    class_rows = per_class_rows(scores, settings["classes"])
+    ambiguous = ambiguous_target_shares(samples(train), len(settings["classes"]))
+    class_rows = [{**r, "ambiguous_targets_pct": float(ambiguous[settings["classes"].index(
+        r["class"])])} for r in per_class_rows(scores, settings["classes"])]
     class_table = per_class_markdown(class_rows)
     print(class_table)
     out.mkdir(parents=True, exist_ok=True)

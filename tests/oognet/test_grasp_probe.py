@@ -16,6 +16,8 @@ from oognet.model.grasp_probe import (
     OUTCOMES,
     PREDICTORS,
     ProbeScore,
+    ambiguous_target_shares,
+    ambiguous_targets,
     class_mean_codes,
     grasp_outcomes,
     per_class_rows,
@@ -164,6 +166,25 @@ def test_outcomes_count_a_missing_grasp_and_rows_give_shares():
     rows = probe_rows({"exact": score_codes(model, frames, [f.nearest for f in frames])})
     assert rows[0]["correct_pct"] == 100.0 and rows[0]["no_grasp_pct"] == 0.0
     assert rows[0]["loss_nearest"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_ambiguous_targets_flag_a_turned_rectangle_almost_as_near_the_centre():
+    """Box (0, 0)-(40, 20): centre (20, 10), shorter side 20, so "almost as near" is 2 px
+    further than the nearest rectangle. Object 0: a rectangle 90° turned 1 px further
+    (ambiguous); object 1: one 90° turned 5 px further and one 20° turned at the centre (not:
+    too far, and under 30°); object 2: no rectangles (left out); object 3: a lone rectangle."""
+    boxes = torch.tensor([[0.0, 0, 40, 20], [0, 0, 40, 20], [50, 50, 60, 60], [0, 0, 40, 20]])
+    grasps = torch.tensor([[20.0, 10, 8, 4, 0.0], [21, 10, 8, 4, math.pi / 2],
+                           [20, 10, 8, 4, 0.1], [25, 10, 8, 4, 0.1 + math.pi / 2],
+                           [20, 10, 8, 4, 0.1 + math.radians(20)], [19, 9, 8, 4, 1.0]])
+    sample = {"target": {"boxes": boxes, "labels": torch.tensor([1, 1, 2, 3]), "grasps": grasps,
+                         "grasp_object": torch.tensor([0, 0, 1, 1, 1, 3])}}
+    labels, flags = ambiguous_targets(sample)
+    assert labels.tolist() == [1, 1, 3] and flags.tolist() == [True, False, False]
+    assert ambiguous_targets(sample, margin=0.3)[1].tolist() == [True, True, False]
+    shares = ambiguous_target_shares([sample, sample], 4)
+    assert shares[[0, 2]] == pytest.approx([50.0, 0.0])
+    assert math.isnan(shares[1]) and math.isnan(shares[3])
 
 
 @pytest.mark.integration

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from oognet.data.dataset import GraspDataset
-from oognet.model.grasp_probe import OUTCOMES, PREDICTORS
+from oognet.model.grasp_probe import OUTCOMES, PREDICTORS, ambiguous_target_shares
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +64,14 @@ def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_modul
         assert set(c["class"] for c in of_predictor) <= set(settings["classes"])
         correct = sum(float(c["correct_pct"]) * int(c["objects"]) for c in of_predictor)
         assert correct / r["objects"] == pytest.approx(r["correct_pct"])
+    train = GraspDataset(root, settings["train_ids"])
+    shares = ambiguous_target_shares((train[i] for i in range(len(train))),
+                                     len(settings["classes"]))
+    for c in per_class:  # a class's share of ambiguous training targets, on each of its rows
+        expected = shares[settings["classes"].index(c["class"])]
+        assert float(c["ambiguous_targets_pct"]) == pytest.approx(expected, nan_ok=True)
+    assert "| class | objects | ambiguous |" in (
+        out / "grasps_on_true_boxes_per_class.md").read_text()
     assert (out / "grasps_on_true_boxes_per_class.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -22,6 +22,11 @@ class's typical grasp and nothing of the object in view. For the cell output
 (``grasp_output="cells"``) the nearest-rule loss is not its training target and is shown only
 for comparison.
 
+Beside the predictors, :func:`ambiguous_target_shares` says per class how often the nearest rule
+has to pick between rectangles that are almost equally near the box centre but differ in
+orientation by the metric's 30° or more (a cube's two grasps 90° apart): across objects such a
+target switches between orientations, and a regressed angle is pulled between them.
+
 Shapes: ``R`` objects of an image, ``G`` rectangles of the image, ``N`` objects in all, ``D``
 grasp code size, ``K`` classes.
 """
@@ -37,7 +42,12 @@ import torch
 from torch import Tensor
 
 from oognet.data.dataset import Sample
-from oognet.metrics.rectangle import GRASP_OUTCOMES, grasp_outcome_and_angle_error
+from oognet.metrics.rectangle import (
+    ANGLE_TOLERANCE_RAD,
+    GRASP_OUTCOMES,
+    angle_difference_rad,
+    grasp_outcome_and_angle_error,
+)
 from oognet.model.loss import GRASP_LOSS_PARTS, grasp_loss, grasp_loss_parts
 from oognet.model.model import OOGNet, merge_rgbd
 from oognet.model.postprocess import resize_grasps
@@ -138,6 +148,47 @@ def class_mean_codes(model: OOGNet, frames: Iterable[TrueBoxes], num_classes: in
         if bool((labels == u).any()):
             per_class[u - 1] = mean_code(model, codes[labels == u])
     return overall, per_class
+
+
+AMBIGUITY_MARGIN = 0.1  # of the box's shorter side: "almost as near" for ambiguous_targets
+
+
+def ambiguous_targets(sample: Sample, margin: float = AMBIGUITY_MARGIN) -> tuple[Tensor, Tensor]:
+    """Per object of ``sample`` with rectangles, whether its nearest-rule target (the rectangle
+    nearest its true box's centre, :func:`oognet.model.targets.nearest_grasps`) is ambiguous:
+    another of its rectangles, turned by 30° or more against it (the metric's tolerance, 4.7.3),
+    has a centre at most ``margin`` × the box's shorter side further from the box centre.
+    Returns the objects' labels ``(R,)`` and the flags ``(R,)`` (bool), in the stored image's
+    pixels, so independent of any model."""
+    t = sample["target"]
+    boxes, grasps = t["boxes"].double(), t["grasps"].double()
+    grasp_object = t["grasp_object"].long()
+    keep = torch.nonzero(torch.bincount(grasp_object, minlength=len(boxes)) > 0).squeeze(1)
+    flags = []
+    for k in keep.tolist():
+        rects = grasps[grasp_object == k]
+        box = boxes[k]
+        dist = torch.linalg.vector_norm(rects[:, :2] - 0.5 * (box[:2] + box[2:]), dim=1)
+        target = int(dist.argmin())
+        turned = torch.from_numpy(angle_difference_rad(rects[:, 4].numpy(),
+                                                       float(rects[target, 4])))
+        near = dist - dist[target] <= margin * float((box[2:] - box[:2]).min())
+        flags.append(bool((near & (turned >= ANGLE_TOLERANCE_RAD)).any()))
+    return t["labels"][keep].long(), torch.tensor(flags, dtype=torch.bool)
+
+
+def ambiguous_target_shares(samples: Iterable[Sample], num_classes: int,
+                            margin: float = AMBIGUITY_MARGIN) -> np.ndarray:
+    """Share (%) of each class's objects ``1..K`` with rectangles whose nearest-rule target is
+    ambiguous (:func:`ambiguous_targets`) over ``samples``, ``(K,)``; NaN for a class without
+    such objects."""
+    counts, ambiguous = np.zeros(num_classes), np.zeros(num_classes)
+    for s in samples:
+        labels, flags = ambiguous_targets(s, margin)
+        np.add.at(counts, labels.numpy() - 1, 1)
+        np.add.at(ambiguous, labels.numpy() - 1, flags.numpy())
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, 100 * ambiguous / counts, math.nan)
 
 
 NO_GRASP = "no grasp"  # an object its predictor gave no grasp (the association found none)
