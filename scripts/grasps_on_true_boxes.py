@@ -33,8 +33,10 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from matplotlib.figure import Figure
+from scipy.stats import spearmanr
 
 from oognet.baselines.association import associate
 from oognet.baselines.common import predict_grasps
@@ -162,6 +164,28 @@ def correct_by_class(rows: list[dict[str, Any]]
             {(r["class"], r["predictor"]): r["correct_pct"] for r in rows})
 
 
+def ambiguity_correlations(rows: list[dict[str, Any]], reference: str = "class mean"
+                           ) -> dict[str, float]:
+    """Per predictor but ``reference``, Spearman's rank correlation across the classes between
+    the share of ambiguous training targets and the predictor's lead over ``reference`` in the
+    share grasped correctly; NaN with fewer than 3 classes that have both. Negative: the
+    predictor gains least over the class's one constant grasp where the targets are ambiguous
+    (both sides move: where a class's rectangles come in several orientations, a constant angle
+    also lies within 30° of one of them more often)."""
+    classes, predictors, correct = correct_by_class(rows)
+    ambiguous = {r["class"]: r["ambiguous_targets_pct"] for r in rows}
+    known = [c for c in classes if not math.isnan(ambiguous[c])]
+    result = {}
+    for p in predictors:
+        if p == reference:
+            continue
+        lead = np.array([correct[c, p] - correct[c, reference] for c in known])
+        varied = len(known) >= 3 and np.ptp(lead) > 0 and np.ptp([ambiguous[c] for c in known]) > 0
+        result[p] = (float(spearmanr([ambiguous[c] for c in known], lead).statistic) if varied
+                     else math.nan)
+    return result
+
+
 def per_class_markdown(rows: list[dict[str, Any]]) -> str:
     """Objects, the share of ambiguous training targets and the share grasped correctly (%)
     per class (rows) and predictor (columns)."""
@@ -175,6 +199,9 @@ def per_class_markdown(rows: list[dict[str, Any]]) -> str:
     lines += [f"| {c} | {n} | {num(a, 0)} | " + " | ".join(f"{correct[c, p]:.1f}"
                                                       for p in predictors) + " |"
               for c, (n, a) in objects.items()]
+    lines += ["", "Rank correlation (Spearman) across the classes of the ambiguous share with "
+              "each predictor's lead over the class mean in correct grasps: " + "; ".join(
+                  f"{p} {num(rho, 2)}" for p, rho in ambiguity_correlations(rows).items())]
     return "\n".join(lines) + "\n"
 
 

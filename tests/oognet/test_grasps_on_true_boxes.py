@@ -87,3 +87,18 @@ def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path, script_module
         script.main(["--run", str(run), "--checkpoint-dir", str(empty)])
     with pytest.raises(FileNotFoundError, match="name it with --root"):
         script.main(["--run", str(run), "--root", str(tmp_path / "nowhere")])
+
+
+def test_ambiguity_correlation_ranks_the_classes_by_their_lead(script_module):
+    """Leads over the class mean of 30, 10 and -10 points in classes of 0, 50 and 100 %
+    ambiguous targets: rank correlation -1; a class without training objects (NaN) is left
+    out, and two classes are too few."""
+    script = script_module("grasps_on_true_boxes")
+    rows = [{"class": c, "predictor": p, "objects": 10, "correct_pct": v,
+             "ambiguous_targets_pct": a}
+            for c, a, mean, model in [("a", 0.0, 40.0, 70.0), ("b", 50.0, 50.0, 60.0),
+                                      ("c", 100.0, 80.0, 70.0), ("d", math.nan, 0.0, 100.0)]
+            for p, v in (("class mean", mean), ("OOGNet", model))]
+    assert script.ambiguity_correlations(rows) == {"OOGNet": pytest.approx(-1.0)}
+    assert math.isnan(script.ambiguity_correlations(rows[:4])["OOGNet"])
+    assert "OOGNet -1.00" in script.per_class_markdown(rows)
