@@ -25,7 +25,9 @@ for comparison.
 Beside the predictors, :func:`ambiguous_target_shares` says per class how often the nearest rule
 has to pick between rectangles that are almost equally near the box centre but differ in
 orientation by the metric's 30° or more (a cube's two grasps 90° apart): across objects such a
-target switches between orientations, and a regressed angle is pulled between them.
+target switches between orientations, which can pull a regressed angle between them (at the
+CPU budget the min-over-rectangles target, which switches nothing, did not lift those classes;
+README, seed-2 true-box block).
 
 Shapes: ``R`` objects of an image, ``G`` rectangles of the image, ``N`` objects in all, ``D``
 grasp code size, ``K`` classes.
