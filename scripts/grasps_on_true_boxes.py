@@ -164,6 +164,12 @@ def correct_by_class(rows: list[dict[str, Any]]
             {(r["class"], r["predictor"]): r["correct_pct"] for r in rows})
 
 
+def ambiguity_by_class(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """:func:`per_class_rows` with the ambiguity column -> each class's share of ambiguous
+    training targets (%)."""
+    return {r["class"]: r["ambiguous_targets_pct"] for r in rows}
+
+
 def ambiguity_correlations(rows: list[dict[str, Any]], reference: str = "class mean"
                            ) -> dict[str, float]:
     """Per predictor but ``reference``, Spearman's rank correlation across the classes between
@@ -173,7 +179,7 @@ def ambiguity_correlations(rows: list[dict[str, Any]], reference: str = "class m
     (both sides move: where a class's rectangles come in several orientations, a constant angle
     also lies within 30° of one of them more often)."""
     classes, predictors, correct = correct_by_class(rows)
-    ambiguous = {r["class"]: r["ambiguous_targets_pct"] for r in rows}
+    ambiguous = ambiguity_by_class(rows)
     known = [c for c in classes if not math.isnan(ambiguous[c])]
     result = {}
     for p in predictors:
@@ -190,15 +196,15 @@ def per_class_markdown(rows: list[dict[str, Any]]) -> str:
     """Objects, the share of ambiguous training targets and the share grasped correctly (%)
     per class (rows) and predictor (columns)."""
     _, predictors, correct = correct_by_class(rows)
-    objects = {r["class"]: (r["objects"], r["ambiguous_targets_pct"]) for r in rows}
+    ambiguous = ambiguity_by_class(rows)
+    objects = {r["class"]: r["objects"] for r in rows}
     lines = ["Correct grasps (%, rectangle metric, eq. 4.18) on the true boxes, per class; "
              "ambiguous: training objects whose nearest-rule target has a rectangle turned 30° "
              "or more almost as near the box centre (%)", "",
              "| class | objects | ambiguous | " + " | ".join(predictors) + " |",
              "|" + "---|" * (len(predictors) + 3)]
-    lines += [f"| {c} | {n} | {num(a, 0)} | " + " | ".join(f"{correct[c, p]:.1f}"
-                                                      for p in predictors) + " |"
-              for c, (n, a) in objects.items()]
+    lines += [f"| {c} | {n} | {num(ambiguous[c], 0)} | " + " | ".join(
+        f"{correct[c, p]:.1f}" for p in predictors) + " |" for c, n in objects.items()]
     lines += ["", "Rank correlation (Spearman) across the classes of the ambiguous share with "
               "each predictor's lead over the class mean in correct grasps: " + "; ".join(
                   f"{p} {num(rho, 2)}" for p, rho in ambiguity_correlations(rows).items())]
@@ -208,7 +214,7 @@ def per_class_markdown(rows: list[dict[str, Any]]) -> str:
 def per_class_figure(rows: list[dict[str, Any]]) -> Figure:
     """Horizontal bars of the share grasped correctly per class, one bar per predictor."""
     classes, predictors, correct = correct_by_class(rows)
-    ambiguous = {r["class"]: r["ambiguous_targets_pct"] for r in rows}
+    ambiguous = ambiguity_by_class(rows)
     fig = Figure(figsize=(7.0, 1.6 + 0.42 * len(classes)), layout="constrained")
     ax = fig.subplots()
     height = 0.8 / len(predictors)

@@ -53,7 +53,7 @@ from oognet.metrics.rectangle import (
 from oognet.model.loss import GRASP_LOSS_PARTS, grasp_loss, grasp_loss_parts
 from oognet.model.model import OOGNet, merge_rgbd
 from oognet.model.postprocess import resize_grasps
-from oognet.model.targets import best_grasp_codes, nearest_grasps
+from oognet.model.targets import best_grasp_codes, nearest_grasps, object_grasp_mask
 
 PREDICTORS = ("OOGNet", "training mean", "class mean")
 
@@ -81,6 +81,12 @@ class TrueBoxes:
     input_size: tuple[int, int]
 
 
+def objects_with_grasps(grasp_object: Tensor, n_objects: int) -> Tensor:
+    """Indices of the image's ``n_objects`` boxes that own at least one of the rectangles
+    (``grasp_object`` ``(G,)``: each rectangle's box)."""
+    return torch.nonzero(torch.bincount(grasp_object, minlength=n_objects) > 0).squeeze(1)
+
+
 def true_boxes(model: OOGNet, sample: Sample) -> tuple[TrueBoxes, Tensor]:
     """The objects of ``sample`` (a :class:`oognet.data.dataset.GraspDataset` item) with at least
     one rectangle, resized as the model's transform resizes the image, and the resized,
@@ -93,7 +99,7 @@ def true_boxes(model: OOGNet, sample: Sample) -> tuple[TrueBoxes, Tensor]:
     size = batch.image_sizes[0]
     grasps = resize_grasps(t["grasps"].float(), original, size)
     grasp_object = t["grasp_object"].long()
-    keep = torch.nonzero(torch.bincount(grasp_object, minlength=len(t["boxes"])) > 0).squeeze(1)
+    keep = objects_with_grasps(grasp_object, len(t["boxes"]))
     rois = resized[0]["boxes"][keep]
     heads = model.roi_heads
     nearest, _ = nearest_grasps(rois, keep, grasps, grasp_object)
@@ -163,20 +169,18 @@ def ambiguous_targets(sample: Sample, margin: float = AMBIGUITY_MARGIN) -> tuple
     Returns the objects' labels ``(R,)`` and the flags ``(R,)`` (bool), in the stored image's
     pixels, so independent of any model."""
     t = sample["target"]
-    boxes, grasps = t["boxes"].double(), t["grasps"].double()
-    grasp_object = t["grasp_object"].long()
-    keep = torch.nonzero(torch.bincount(grasp_object, minlength=len(boxes)) > 0).squeeze(1)
-    flags = []
-    for k in keep.tolist():
-        rects = grasps[grasp_object == k]
-        box = boxes[k]
-        dist = torch.linalg.vector_norm(rects[:, :2] - 0.5 * (box[:2] + box[2:]), dim=1)
-        target = int(dist.argmin())
-        turned = torch.from_numpy(angle_difference_rad(rects[:, 4].numpy(),
-                                                       float(rects[target, 4])))
-        near = dist - dist[target] <= margin * float((box[2:] - box[:2]).min())
-        flags.append(bool((near & (turned >= ANGLE_TOLERANCE_RAD)).any()))
-    return t["labels"][keep].long(), torch.tensor(flags, dtype=torch.bool)
+    grasps, grasp_object = t["grasps"].double(), t["grasp_object"].long()
+    keep = objects_with_grasps(grasp_object, len(t["boxes"]))
+    boxes = t["boxes"][keep].double()
+    target, _ = nearest_grasps(boxes, keep, grasps, grasp_object)
+    centres = 0.5 * (boxes[:, :2] + boxes[:, 2:])
+    further = (torch.cdist(centres, grasps[:, :2])
+               - torch.linalg.vector_norm(target[:, :2] - centres, dim=1, keepdim=True))  # (R, G)
+    near = further <= margin * (boxes[:, 2:] - boxes[:, :2]).min(dim=1, keepdim=True).values
+    turned = torch.from_numpy(angle_difference_rad(grasps[None, :, 4].numpy(),
+                                                   target[:, 4:].numpy())) >= ANGLE_TOLERANCE_RAD
+    own = object_grasp_mask(keep, grasp_object)
+    return t["labels"][keep].long(), (own & near & turned).any(dim=1)
 
 
 def ambiguous_target_shares(samples: Iterable[Sample], num_classes: int,
