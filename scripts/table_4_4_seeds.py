@@ -22,8 +22,17 @@ difference, not the spread of one row, is what says whether OOGNet is ahead; wit
 of seeds its 95 % interval (Student's t) is wide. The thesis' values (Table 4.4) stand beside
 the means as references.
 
-Writes into ``--out``: ``table_4_4_seeds.md``, ``table_4_4_seeds.csv`` (one line per row) and
-``table_4_4_seeds.png`` (mAPg per seed and row, the same seed joined across rows).
+``--rows KEY ...`` compares only those rows of ``table_4_4.csv`` (for example ``oognet`` when
+some runs scored OOGNet alone).
+
+Where runs hold ``true_boxes/grasps_on_true_boxes.csv`` (``scripts/grasps_on_true_boxes.py``:
+grasps on the true boxes of the held-out objects, detection taken out), the summary adds the
+share grasped correctly per seed for each predictor all those runs probed, and OOGNet minus
+each of the others (paired within a run, 95 % t interval).
+
+Writes into ``--out``: ``table_4_4_seeds.md``, ``table_4_4_seeds.csv`` (one line per row),
+``table_4_4_seeds.png`` (mAPg per seed and row, the same seed joined across rows) and, with
+probed runs, ``table_4_4_seeds_true_boxes.csv`` (one line per predictor).
 """
 
 from __future__ import annotations
@@ -61,15 +70,19 @@ SHARED_SETTINGS = ("profile", "optimizer_steps", "epochs", "batch_size", "pretra
 # point; the dataset's identity is its hash; progress bars do not change a result)
 PER_RUN_KEYS = ("seed", "data.root", "trainer.enable_progress_bar")
 OOGNET_LR = "model.optimizer.lr"  # compared as a rate (``oognet_rate``), not as an override
+TRUE_BOXES_CSV = Path("true_boxes") / "grasps_on_true_boxes.csv"  # grasps_on_true_boxes.py
+OOGNET_PREDICTOR = "OOGNet"  # its row in that file
 
 
 @dataclass(frozen=True)
 class Run:
-    """One invocation of table_4_4.py: its folder, settings and rows by key."""
+    """One invocation of table_4_4.py: its folder, settings, rows by key and, when probed,
+    the true-box probe's share of objects grasped correctly (%) by predictor."""
 
     folder: Path
     settings: dict[str, Any]
     rows: dict[str, dict[str, Any]]
+    true_boxes: dict[str, float] | None = None
 
     @property
     def seed(self) -> int:
@@ -99,8 +112,26 @@ def _float(value: str, where: str) -> float:
         raise ValueError(f"{where}: {value!r} is not a number") from err
 
 
-def load_run(folder: str | Path) -> Run:
-    """Read ``table_4_4.csv`` and ``settings.json`` of one run; errors name file and field."""
+def read_true_boxes(path: Path) -> dict[str, float]:
+    """``correct_pct`` by predictor from a ``grasps_on_true_boxes.csv``; errors name the file,
+    line and column."""
+    with path.open(newline="") as f:
+        lines = list(csv.DictReader(f))
+    if not lines:
+        raise ValueError(f"{path}: no rows")
+    shares = {}
+    for i, line in enumerate(lines, start=2):
+        for c in ("predictor", "correct_pct"):
+            if not line.get(c):
+                raise KeyError(f"{path}, line {i}: column {c!r} missing or empty")
+        shares[line["predictor"]] = _float(line["correct_pct"],
+                                           f"{path}, line {i}, column 'correct_pct'")
+    return shares
+
+
+def load_run(folder: str | Path, keys: Sequence[str] | None = None) -> Run:
+    """Read ``table_4_4.csv``, ``settings.json`` and, if there, the true-box probe of one run,
+    keeping only the rows ``keys`` when given; errors name file and field."""
     folder = Path(folder)
     table, settings_path = folder / "table_4_4.csv", folder / "settings.json"
     for path in (table, settings_path):
@@ -129,7 +160,14 @@ def load_run(folder: str | Path) -> Run:
         for c in ("input_size", "thesis_mapg", "thesis_fps", *METRICS):
             row[c] = _float(line[c], f"{table}, line {i}, column {c!r}")
         rows[line["key"]] = row
-    return Run(folder, settings, rows)
+    if keys:
+        missing = [k for k in keys if k not in rows]
+        if missing:
+            raise KeyError(f"{table}: no row {', '.join(map(repr, missing))} (its rows: "
+                           f"{', '.join(rows)})")
+        rows = {k: rows[k] for k in keys}
+    probe = folder / TRUE_BOXES_CSV
+    return Run(folder, settings, rows, read_true_boxes(probe) if probe.is_file() else None)
 
 
 def _comparable_overrides(settings: dict[str, Any]) -> dict[str, str]:
@@ -282,8 +320,74 @@ def paired(runs: Sequence[Run]) -> list[dict[str, Any]]:
     return out
 
 
+def probed(runs: Sequence[Run]) -> tuple[list[Run], list[str]]:
+    """The runs with a true-box probe, and the predictors that every one of them probed
+    (the file's order)."""
+    with_probe = [r for r in runs if r.true_boxes is not None]
+    if not with_probe:
+        return [], []
+    names = [p for p in with_probe[0].true_boxes
+             if all(p in r.true_boxes for r in with_probe)]
+    return with_probe, names
+
+
+def summarise_true_boxes(runs: Sequence[Run], predictors: Sequence[str]
+                         ) -> list[dict[str, Any]]:
+    """One line per predictor: its share grasped correctly over the seeds and, for the
+    predictors other than OOGNet, OOGNet's paired lead over it (points, 95 % t interval)."""
+    lines = []
+    for name in predictors:
+        line: dict[str, Any] = {"predictor": name, "seeds": " ".join(str(r.seed) for r in runs),
+                                "n": len(runs)}
+        values = [r.true_boxes[name] for r in runs]
+        line.update({f"correct_pct_{k}": v for k, v in describe(values).items()})
+        lead = low = high = math.nan  # OOGNet's own line, or no OOGNet probed
+        if name != OOGNET_PREDICTOR and OOGNET_PREDICTOR in predictors:
+            leads = [r.true_boxes[OOGNET_PREDICTOR] - r.true_boxes[name] for r in runs]
+            lead = float(np.mean(leads))
+            if len(leads) > 1:
+                low, high = t_interval(leads)
+        line.update({"oognet_lead_mean": lead, "oognet_lead_low": low, "oognet_lead_high": high})
+        lines.append(line)
+    return lines
+
+
 def _fmt(x: float, digits: int = 1) -> str:
     return "–" if math.isnan(x) else f"{x:.{digits}f}"
+
+
+def difference_line(what: str, seeds: Sequence[int], diffs: Sequence[float]) -> str:
+    """``what`` per seed, its mean and 95 % t interval (two seeds or more), and in how many
+    seeds it is positive."""
+    each = ", ".join(f"seed {s}: {d:+.1f}" for s, d in zip(seeds, diffs, strict=True))
+    interval = ""
+    if len(diffs) > 1:
+        low, high = t_interval(diffs)
+        interval = f", 95 % t-interval [{low:+.1f}, {high:+.1f}]"
+    return (f"{what}: {each}; mean {np.mean(diffs):+.1f}{interval}; OOGNet ahead in "
+            f"{sum(d > 0 for d in diffs)} of {len(diffs)} seeds.")
+
+
+def true_boxes_markdown(runs: Sequence[Run]) -> list[str]:
+    """The true-box probe's section: correct shares per seed and OOGNet's paired leads."""
+    with_probe, names = probed(runs)
+    if not with_probe:
+        return []
+    out = ["", "Grasps on the true boxes (scripts/grasps_on_true_boxes.py; detection taken "
+           "out): test objects grasped correctly (%) per seed:", "",
+           "| seed | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    out += [f"| {r.seed} | " + " | ".join(f"{r.true_boxes[p]:.1f}" for p in names) + " |"
+            for r in with_probe]
+    if OOGNET_PREDICTOR in names:
+        seeds = [r.seed for r in with_probe]
+        out += [""] + [difference_line(
+            f"OOGNet minus {p} on the true boxes (points)", seeds,
+            [r.true_boxes[OOGNET_PREDICTOR] - r.true_boxes[p] for r in with_probe])
+            for p in names if p != OOGNET_PREDICTOR]
+    unprobed = [str(r.seed) for r in runs if r.true_boxes is None]
+    if unprobed:
+        out += ["", f"Not probed on the true boxes: seed(s) {', '.join(unprobed)}."]
+    return out
 
 
 def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
@@ -310,13 +414,10 @@ def markdown(runs: Sequence[Run], lines: Sequence[dict[str, Any]],
     out += [f"| {r.seed} | " + " | ".join(f"{r.rows[k]['mapg']:.1f}" for k in keys) + " |"
             for r in runs]
     if pairs:
-        diffs = [p["difference"] for p in pairs]
-        low, high = t_interval(diffs)
-        ahead = sum(d > 0 for d in diffs)
-        each = ", ".join(f"seed {p['seed']}: {p['difference']:+.1f}" for p in pairs)
-        out += ["", f"OOGNet minus the best baseline of the same run (mAPg points): {each}; "
-                f"mean {np.mean(diffs):+.1f}, 95 % t-interval [{low:+.1f}, {high:+.1f}]; "
-                f"OOGNet ahead in {ahead} of {len(pairs)} seeds."]
+        out += ["", difference_line("OOGNet minus the best baseline of the same run (mAPg "
+                                    "points)", [p["seed"] for p in pairs],
+                                    [p["difference"] for p in pairs])]
+    out += true_boxes_markdown(runs)
     out += ["", *([rate_line("OOGNet", runs, oognet_rate)] if OOGNET in runs[0].rows else []),
             *([rate_line("Faster R-CNN", runs, detector_rate)] if _combined(runs[0]) else [])]
     loaded = [f"seed {r.seed}: {', '.join(v['algorithm'] for v in r.rows.values() if v['loaded'])}"
@@ -371,8 +472,10 @@ def main(argv: Sequence[str] | None = None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="output folders of scripts/table_4_4.py")
     parser.add_argument("--out", type=Path, default=ROOT / "outputs" / "table_4_4_seeds")
+    parser.add_argument("--rows", nargs="+", metavar="KEY",
+                        help="compare only these rows (table_4_4.csv 'key'), e.g. oognet")
     args = parser.parse_args(argv)
-    runs = sorted((load_run(f) for f in args.runs), key=lambda r: r.seed)
+    runs = sorted((load_run(f, args.rows) for f in args.runs), key=lambda r: r.seed)
     check_comparable(runs)
     lines, pairs = summarise(runs), paired(runs)
     text = markdown(runs, lines, pairs)
@@ -380,6 +483,10 @@ def main(argv: Sequence[str] | None = None) -> str:
     write_csv(args.out / "table_4_4_seeds.csv", lines)
     atomic_write_text(args.out / "table_4_4_seeds.md", text)
     plot(runs, args.out / "table_4_4_seeds.png")
+    with_probe, names = probed(runs)
+    if with_probe:
+        write_csv(args.out / "table_4_4_seeds_true_boxes.csv",
+                  summarise_true_boxes(with_probe, names))
     print(f"outputs: {args.out}")
     return text
 

@@ -198,3 +198,66 @@ def test_a_bad_cell_names_file_line_and_column(seeds, tmp_path):
     (a / "table_4_4.csv").write_text(text)
     with pytest.raises(ValueError, match=r"table_4_4.csv, line 2, column 'fps'"):
         seeds.load_run(a)
+
+
+def _write_probe(run: Path, shares: dict[str, float]) -> None:
+    """``true_boxes/grasps_on_true_boxes.csv`` as scripts/grasps_on_true_boxes.py writes it,
+    reduced to the columns the summary reads."""
+    (run / "true_boxes").mkdir()
+    with (run / "true_boxes" / "grasps_on_true_boxes.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["predictor", "objects", "correct_pct", "angle_pct"])
+        for name, share in shares.items():
+            w.writerow([name, 555, share, 10.0])
+
+
+def test_true_box_shares_and_oognet_leads_match_hand_computation(seeds, tmp_path):
+    runs = [_write_run(tmp_path / "s0", 0, 10.0, 12.0), _write_run(tmp_path / "s1", 1, 11.0, 12.0),
+            _write_run(tmp_path / "s2", 2, 12.0, 12.0), _write_run(tmp_path / "s3", 3, 9.0, 12.0)]
+    gr = "Faster R-CNN + GR-ConvNet (its grasps, 4.7.3 association)"
+    _write_probe(runs[0], {"OOGNet": 38.0, "class mean": 40.0, gr: 45.0})
+    _write_probe(runs[1], {"OOGNet": 37.0, "class mean": 41.0, gr: 44.0})
+    _write_probe(runs[2], {"OOGNet": 36.0, "class mean": 36.0})  # GR-ConvNet not probed
+    out = tmp_path / "out"
+    text = seeds.main([*map(str, runs), "--out", str(out)])
+    assert "| seed | OOGNet | class mean |" in text  # only the predictors every probe has
+    assert "| 1 | 37.0 | 41.0 |" in text
+    # leads -2, -4, 0: mean -2, sd 2, t(0.975, 2 dof) = 4.302653
+    half = 4.302653 * 2.0 / math.sqrt(3.0)
+    assert (f"OOGNet minus class mean on the true boxes (points): seed 0: -2.0, seed 1: -4.0, "
+            f"seed 2: +0.0; mean -2.0, 95 % t-interval [{-2 - half:+.1f}, {-2 + half:+.1f}]; "
+            f"OOGNet ahead in 0 of 3 seeds.") in text
+    assert "Not probed on the true boxes: seed(s) 3." in text
+    lines = {ln["predictor"]: ln for ln in csv.DictReader(
+        (out / "table_4_4_seeds_true_boxes.csv").open())}
+    assert set(lines) == {"OOGNet", "class mean"}
+    cm = lines["class mean"]
+    assert cm["seeds"] == "0 1 2" and float(cm["correct_pct_mean"]) == pytest.approx(39.0)
+    assert float(cm["oognet_lead_mean"]) == pytest.approx(-2.0)
+    assert float(cm["oognet_lead_high"]) == pytest.approx(-2 + half, abs=1e-4)
+    assert math.isnan(float(lines["OOGNet"]["oognet_lead_mean"]))
+
+
+def test_rows_restrict_the_comparison_and_a_missing_row_is_named(seeds, tmp_path):
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    b = _write_run(tmp_path / "b", 1, 11.0, 14.0)
+    lines = (b / "table_4_4.csv").read_text().splitlines()
+    (b / "table_4_4.csv").write_text("\n".join([lines[0], lines[2]]) + "\n")  # OOGNet alone
+    with pytest.raises(ValueError, match="differs"):  # without --rows: refused
+        seeds.main([str(a), str(b), "--out", str(tmp_path / "all")])
+    text = seeds.main([str(a), str(b), "--rows", "oognet", "--out", str(tmp_path / "oognet")])
+    assert "| 1 | 14.0 |" in text and BASELINE not in text
+    assert "Faster R-CNN learning rate" not in text  # no combined row compared
+    with pytest.raises(KeyError, match=r"table_4_4.csv: no row 'grconvnet_rgbd'") as err:
+        seeds.main([str(a), str(b), "--rows", "grconvnet_rgbd", "--out", str(tmp_path / "x")])
+    assert str(b) in str(err.value)
+
+
+def test_a_bad_true_box_share_names_file_line_and_column(seeds, tmp_path):
+    a = _write_run(tmp_path / "a", 0, 10.0, 12.0)
+    _write_probe(a, {"OOGNet": 38.0})
+    path = a / "true_boxes" / "grasps_on_true_boxes.csv"
+    path.write_text(path.read_text().replace("38.0", "n/a"))
+    with pytest.raises(ValueError, match=r"grasps_on_true_boxes.csv, line 2, column "
+                                         r"'correct_pct'"):
+        seeds.load_run(a)
