@@ -32,7 +32,8 @@ each of the others (paired within a run, 95 % t interval).
 
 Writes into ``--out``: ``table_4_4_seeds.md``, ``table_4_4_seeds.csv`` (one line per row),
 ``table_4_4_seeds.png`` (mAPg per seed and row, the same seed joined across rows) and, with
-probed runs, ``table_4_4_seeds_true_boxes.csv`` (one line per predictor).
+probed runs, ``table_4_4_seeds_true_boxes.csv`` (one line per predictor) and ``.png`` (the share
+grasped correctly per seed and predictor).
 """
 
 from __future__ import annotations
@@ -446,26 +447,35 @@ def images_line(runs: Sequence[Run]) -> str:
     return f"rendered images (SHA-256) differ between runs: {listed}."
 
 
-def plot(runs: Sequence[Run], path: Path) -> None:
-    """mAPg per seed and row (dots; a line joins one seed's rows), the mean as a bar."""
-    keys = list(runs[0].rows)
-    fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(keys), 4.2))
-    x = np.arange(len(keys))
-    means = [np.mean([r.rows[k]["mapg"] for r in runs]) for k in keys]
-    ax.bar(x, means, width=0.5, color="0.85", label="mean over seeds")
-    for r in runs:
-        ax.plot(x, [r.rows[k]["mapg"] for k in keys], "o-", lw=1, label=f"seed {r.seed}")
-    ax.set_xticks(x, [runs[0].rows[k]["algorithm"].replace(" + ", "\n+ ") for k in keys],
+def seed_plot(path: Path, labels: Sequence[str], values: dict[int, Sequence[float]],
+              ylabel: str, title: str) -> None:
+    """One value per seed and label (dots; a line joins one seed's labels), the mean over
+    seeds as a bar; ``values`` maps a seed to its values in the order of ``labels``."""
+    fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(labels), 4.2))
+    x = np.arange(len(labels))
+    ax.bar(x, np.mean(list(values.values()), axis=0), width=0.5, color="0.85",
+           label="mean over seeds")
+    for seed, ys in values.items():
+        ax.plot(x, ys, "o-", lw=1, label=f"seed {seed}")
+    ax.set_xticks(x, [name.replace(" + ", "\n+ ").replace(" (its", "\n(its") for name in labels],
                   fontsize=8)
-    ax.set_ylabel("test mAPg (%)")
-    thesis = ", ".join(f"{runs[0].rows[k]['thesis_mapg']:.1f}" for k in keys)
-    ax.set_title(f"Table 4.4 over seeds (thesis, GPU + ImageNet: {thesis} %)", fontsize=9)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
     atomic_write(path, lambda p: p.write_bytes(buf.getvalue()))
+
+
+def plot(runs: Sequence[Run], path: Path) -> None:
+    """mAPg per seed and row."""
+    keys = list(runs[0].rows)
+    thesis = ", ".join(f"{runs[0].rows[k]['thesis_mapg']:.1f}" for k in keys)
+    seed_plot(path, [runs[0].rows[k]["algorithm"] for k in keys],
+              {r.seed: [r.rows[k]["mapg"] for k in keys] for r in runs}, "test mAPg (%)",
+              f"Table 4.4 over seeds (thesis, GPU + ImageNet: {thesis} %)")
 
 
 def main(argv: Sequence[str] | None = None) -> str:
@@ -487,6 +497,10 @@ def main(argv: Sequence[str] | None = None) -> str:
     if with_probe:
         write_csv(args.out / "table_4_4_seeds_true_boxes.csv",
                   summarise_true_boxes(with_probe, names))
+        seed_plot(args.out / "table_4_4_seeds_true_boxes.png", names,
+                  {r.seed: [r.true_boxes[p] for p in names] for r in with_probe},
+                  "test objects grasped correctly on their true boxes (%)",
+                  "Grasps on the true boxes over seeds (detection taken out)")
     print(f"outputs: {args.out}")
     return text
 

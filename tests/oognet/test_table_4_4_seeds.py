@@ -236,6 +236,7 @@ def test_true_box_shares_and_oognet_leads_match_hand_computation(seeds, tmp_path
     assert float(cm["oognet_lead_mean"]) == pytest.approx(-2.0)
     assert float(cm["oognet_lead_high"]) == pytest.approx(-2 + half, abs=1e-4)
     assert math.isnan(float(lines["OOGNet"]["oognet_lead_mean"]))
+    assert (out / "table_4_4_seeds_true_boxes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_rows_restrict_the_comparison_and_a_missing_row_is_named(seeds, tmp_path):
