@@ -59,6 +59,7 @@ from hydra.errors import HydraException  # noqa: E402
 from scipy import stats  # noqa: E402
 
 from eegnets.config import compose_run_config  # noqa: E402
+from oognet.model.grasp_probe import PREDICTORS  # noqa: E402
 from oognet.training import atomic_write, atomic_write_text, write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,7 +73,7 @@ SHARED_SETTINGS = ("profile", "optimizer_steps", "epochs", "batch_size", "pretra
 PER_RUN_KEYS = ("seed", "data.root", "trainer.enable_progress_bar")
 OOGNET_LR = "model.optimizer.lr"  # compared as a rate (``oognet_rate``), not as an override
 TRUE_BOXES_CSV = Path("true_boxes") / "grasps_on_true_boxes.csv"  # grasps_on_true_boxes.py
-OOGNET_PREDICTOR = "OOGNet"  # its row in that file
+OOGNET_PREDICTOR = PREDICTORS[0]  # OOGNet's row in that file
 
 
 @dataclass(frozen=True)
@@ -332,6 +333,12 @@ def probed(runs: Sequence[Run]) -> tuple[list[Run], list[str]]:
     return with_probe, names
 
 
+def oognet_leads(runs: Sequence[Run], predictor: str) -> list[float]:
+    """Per run, OOGNet's share grasped correctly on the true boxes minus ``predictor``'s
+    (points)."""
+    return [r.true_boxes[OOGNET_PREDICTOR] - r.true_boxes[predictor] for r in runs]
+
+
 def summarise_true_boxes(runs: Sequence[Run], predictors: Sequence[str]
                          ) -> list[dict[str, Any]]:
     """One line per predictor: its share grasped correctly over the seeds and, for the
@@ -344,7 +351,7 @@ def summarise_true_boxes(runs: Sequence[Run], predictors: Sequence[str]
         line.update({f"correct_pct_{k}": v for k, v in describe(values).items()})
         lead = low = high = math.nan  # OOGNet's own line, or no OOGNet probed
         if name != OOGNET_PREDICTOR and OOGNET_PREDICTOR in predictors:
-            leads = [r.true_boxes[OOGNET_PREDICTOR] - r.true_boxes[name] for r in runs]
+            leads = oognet_leads(runs, name)
             lead = float(np.mean(leads))
             if len(leads) > 1:
                 low, high = t_interval(leads)
@@ -381,10 +388,9 @@ def true_boxes_markdown(runs: Sequence[Run]) -> list[str]:
             for r in with_probe]
     if OOGNET_PREDICTOR in names:
         seeds = [r.seed for r in with_probe]
-        out += [""] + [difference_line(
-            f"OOGNet minus {p} on the true boxes (points)", seeds,
-            [r.true_boxes[OOGNET_PREDICTOR] - r.true_boxes[p] for r in with_probe])
-            for p in names if p != OOGNET_PREDICTOR]
+        out += [""] + [difference_line(f"OOGNet minus {p} on the true boxes (points)", seeds,
+                                       oognet_leads(with_probe, p))
+                       for p in names if p != OOGNET_PREDICTOR]
     unprobed = [str(r.seed) for r in runs if r.true_boxes is None]
     if unprobed:
         out += ["", f"Not probed on the true boxes: seed(s) {', '.join(unprobed)}."]
