@@ -24,6 +24,7 @@ from oognet.model.postprocess import (
     select_class_grasps,
 )
 from oognet.model.targets import (
+    LOG_SIZE_CLIP,
     GraspCoder,
     angle_bin_centres,
     best_grasp_codes,
@@ -133,6 +134,22 @@ def test_coder_round_trip_and_half_turn_symmetry(encoding: str):
     assert torch.allclose(loss, grasp_loss(codes, codes, coder.angle_period, coder.angle_bins))
     if not coder.angle_bins:  # the bins loss holds a cross-entropy, which never reaches 0
         assert torch.allclose(loss, torch.zeros(2), atol=1e-6)
+
+
+@pytest.mark.parametrize("encoding", ["angle", "cos_sin", "bins"])
+def test_extreme_size_codes_decode_to_finite_positive_rectangles(encoding: str):
+    # A diverging or untrained network can output any size code; exp() must neither overflow
+    # nor underflow to a zero side, which the rectangle metric rejects.
+    coder = GraspCoder(encoding)
+    rois = torch.tensor([[10.0, 20.0, 50.0, 60.0]]).repeat(3, 1)  # s = 40 px
+    codes = torch.zeros(3, coder.code_size)
+    codes[:, 2:4] = torch.tensor([[-500.0, -500.0], [500.0, 500.0], [-1.0, 2.0]])
+    sides = coder.decode(codes, rois)[:, 2:4]
+    assert torch.isfinite(sides).all() and (sides > 0).all()
+    bound = math.exp(LOG_SIZE_CLIP)
+    assert torch.allclose(sides[0], torch.full((2,), 40.0 / bound))
+    assert torch.allclose(sides[1], torch.full((2,), 40.0 * bound))
+    assert torch.allclose(sides[2], torch.tensor([40.0 * math.exp(-1.0), 40.0 * math.exp(2.0)]))
 
 
 def test_bins_code_by_hand():

@@ -245,6 +245,20 @@ def test_grasp_branch_runs_only_on_foreground_and_on_detections(batch):
     assert calls == [sum(d["boxes"].shape[0] for d in out)]
 
 
+def test_image_without_proposals_gets_no_detections(batch):
+    # An untrained RPN can lose every proposal to its size and score filters; inference must
+    # still return an empty result for that image (validation runs early in training).
+    rgb, depth, _ = batch
+    model = small_model().eval()
+    model.rpn.register_forward_hook(lambda m, i, out: ([p[:0] for p in out[0]], out[1]))
+    with torch.no_grad():
+        out = model(rgb, depth)
+    assert len(out) == 2
+    for det in out:
+        assert det["boxes"].shape == (0, 4) and det["grasps"].shape == (0, 5)
+        assert det["labels"].shape == det["scores"].shape == (0,)
+
+
 def test_cos_sin_encoding_outputs_six_codes_per_class(batch):
     rgb, depth, targets = batch
     model = small_model(angle_encoding="cos_sin")

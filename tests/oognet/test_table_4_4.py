@@ -222,3 +222,96 @@ def test_package_versions_name_what_is_missing(table, monkeypatch):
     versions = table.package_versions()
     assert versions == {"python": platform.python_version(), "numpy": np.__version__,
                         "no-such-package-here": "absent"}
+
+
+def _imagenet_stand_in(path, backbone: str, seed: int) -> dict[str, torch.Tensor]:
+    """A torchvision ``backbone`` state dict saved at ``path`` whose batch-norm statistics are
+    seeded random numbers, so that a model built from it can be told from one that was not:
+    with ImageNet weights the backbones freeze their batch norms, and training keeps them."""
+    import torchvision
+
+    g = torch.Generator().manual_seed(seed)
+    with torch.random.fork_rng():  # the same convolutions at every run, global RNG untouched
+        torch.manual_seed(seed)
+        state = getattr(torchvision.models, backbone)(weights=None).state_dict()
+    for key, value in state.items():
+        if key.endswith("running_mean"):
+            state[key] = torch.randn(value.shape, generator=g)
+        elif key.endswith("running_var"):
+            state[key] = 0.5 + torch.rand(value.shape, generator=g)
+    torch.save(state, path)
+    return state
+
+
+def _copies(checkpoint, marker: torch.Tensor) -> int:
+    """How many tensors of a loaded checkpoint (nested dicts and lists) equal ``marker``."""
+    if isinstance(checkpoint, torch.Tensor):
+        return int(checkpoint.shape == marker.shape and torch.equal(checkpoint, marker))
+    if isinstance(checkpoint, dict):
+        return sum(_copies(v, marker) for v in checkpoint.values())
+    if isinstance(checkpoint, list | tuple):
+        return sum(_copies(v, marker) for v in checkpoint)
+    return 0
+
+
+def test_full_profile_names_every_missing_weights_file_before_training(table, tmp_path,
+                                                                        boxes_dataset):
+    root = boxes_dataset(tmp_path / "boxes", n_images=4)
+    base = ["--profile", "full", "--root", str(root), "--weights-dir", str(tmp_path / "none"),
+            "--out", str(tmp_path / "run"), "--device", "cpu", "--no-progress"]
+    with pytest.raises(FileNotFoundError) as err:
+        table.main(base)
+    message = str(err.value)
+    for name in ("resnet50-0676ba61.pth", "resnet101-63fe2227.pth"):
+        assert str(tmp_path / "none" / name) in message
+    assert "--no-pretrained" in message
+    with pytest.raises(FileNotFoundError) as err:  # GR-ConvNet's row needs the detector's alone
+        table.main([*base, "--rows", "grconvnet_rgbd"])
+    assert "resnet50-0676ba61.pth" in str(err.value) and "resnet101" not in str(err.value)
+    assert not (tmp_path / "run" / "checkpoints").exists()  # nothing trained
+
+
+@pytest.mark.slow
+def test_full_profile_trains_every_thesis_size_model_from_the_weights_files(table, tmp_path,
+                                                                            boxes_dataset):
+    """The GPU command's path on the CPU at a budget of one step per stage: thesis sizes
+    (ResNet-50 detector, FCGN on ResNet-50 and -101, GR-ConvNet c = 32, two-stream ResNet-101
+    OOGNet, 224 px), each ResNet built from its file in --weights-dir."""
+    root = boxes_dataset(tmp_path / "boxes", n_images=6)
+    weights, ckpt, out = tmp_path / "weights", tmp_path / "ckpt", tmp_path / "run"
+    weights.mkdir()
+    markers = {}
+    for seed, backbone in enumerate(("resnet50", "resnet101")):
+        state = _imagenet_stand_in(weights / table.RESNET_WEIGHT_FILES[backbone], backbone, seed)
+        markers[backbone] = {k: state[f"{k}.running_mean"] for k in ("layer1.0.bn1",
+                                                                      "layer4.0.bn1")}
+    budget = ["data.max_train_images=2", "data.batch_size=2", "data.num_workers=0",
+              "model.epochs.rpn=1", "model.epochs.end_to_end=1"]
+    rows = table.main(["--profile", "full", "--root", str(root), "--weights-dir", str(weights),
+                       "--checkpoint-dir", str(ckpt), "--out", str(out), "--device", "cpu",
+                       "--num-threads", "1", "--no-progress", "--override", *budget])
+    assert [r["key"] for r in rows] == [r.key for r in table.ROWS]
+    with (out / "table_4_4.csv").open() as f:
+        networks = {r["key"]: r["networks"] for r in csv.DictReader(f)}
+    assert networks["grconvnet_rgbd"] == ("Faster R-CNN resnet50 + GR-ConvNet c=32, "
+                                          "balanced loss")
+    assert networks["fcgn50_rgd"] == "Faster R-CNN resnet50 + FCGN resnet50"
+    assert networks["fcgn101_rgb"] == "Faster R-CNN resnet50 + FCGN resnet101"
+    assert networks["oognet"] == "OOGNet resnet101"
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["profile"] == "full" and settings["pretrained"] is True
+    assert settings["optimizer_steps"] == 2
+    resolved = OmegaConf.load(out / "oognet" / "config_resolved.yaml")
+    assert resolved.model.backbone == "resnet101" and resolved.model.pretrained is True
+
+    def copies(name: str, backbone: str, block: str) -> int:
+        return _copies(torch.load(ckpt / name, weights_only=True), markers[backbone][block])
+
+    # frozen batch norms keep the file's statistics through training: the weights were loaded
+    assert copies("detector.pt", "resnet50", "layer1.0.bn1") == 1
+    for modality in ("rgb", "rgd"):
+        assert copies(f"fcgn_resnet50_{modality}.pt", "resnet50", "layer1.0.bn1") == 1
+        assert copies(f"fcgn_resnet101_{modality}.pt", "resnet101", "layer1.0.bn1") == 1
+        assert copies(f"fcgn_resnet101_{modality}.pt", "resnet50", "layer1.0.bn1") == 0
+    assert copies("oognet.pt", "resnet101", "layer1.0.bn1") == 2  # the RGB and depth streams
+    assert copies("oognet.pt", "resnet101", "layer4.0.bn1") == 1  # the grasp branch

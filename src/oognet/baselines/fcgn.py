@@ -57,13 +57,12 @@ from torch import Tensor, nn
 from oognet.metrics.rectangle import grasp_polygons
 from oognet.model.backbone import load_resnet
 from oognet.model.model import IMAGENET_MEAN, IMAGENET_STD
+from oognet.model.targets import LOG_SIZE_CLIP, wrap_angle
 from oognet.model.targets import angle_bin_centres as anchor_angles  # −π/2 + (a + ½) π / k
-from oognet.model.targets import wrap_angle
 
 PAPER_ANCHOR_SIZE_PX = 54.0  # Zhou et al. 2018: anchor side at a 320 x 320 input
 PAPER_INPUT_PX = 320.0
 STRIDE = 16  # conv1 .. layer3 of a ResNet
-_LOG_SIZE_CLIP = math.log(1000.0 / 16)  # |t_w|, |t_h| decoded at most: w, h stay finite and > 0
 
 
 @dataclass(frozen=True)
@@ -107,8 +106,8 @@ def decode(offsets: Tensor, anchors: Tensor, k: int) -> Tensor:
     s = anchors[..., 2]
     return torch.stack([anchors[..., 0] + offsets[..., 0] * s,
                         anchors[..., 1] + offsets[..., 1] * s,
-                        s * torch.exp(offsets[..., 2].clamp(-_LOG_SIZE_CLIP, _LOG_SIZE_CLIP)),
-                        s * torch.exp(offsets[..., 3].clamp(-_LOG_SIZE_CLIP, _LOG_SIZE_CLIP)),
+                        s * torch.exp(offsets[..., 2].clamp(-LOG_SIZE_CLIP, LOG_SIZE_CLIP)),
+                        s * torch.exp(offsets[..., 3].clamp(-LOG_SIZE_CLIP, LOG_SIZE_CLIP)),
                         wrap_angle(anchors[..., 4] + offsets[..., 4] * (math.pi / k))], dim=-1)
 
 

@@ -354,9 +354,10 @@ class OOGNetRoIHeads(RoIHeads):
                 image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:
         pooled = self.box_roi_pool(features, proposals, image_shapes)
         class_logits, box_regression = self.box_predictor(self.box_head(pooled))
-        r = box_regression.shape[0]
-        box_regression = (box_regression.reshape(r, -1, 4) * self.box_std
-                          + self.box_mean).reshape(r, -1)
+        # r may be 0 (no proposal left); c4 = 4 (K + 1)
+        r, c4 = box_regression.shape[0], box_regression.shape[1]
+        box_regression = (box_regression.reshape(r, c4 // 4, 4) * self.box_std
+                          + self.box_mean).reshape(r, c4)
         boxes, scores, labels = self.postprocess_detections(
             class_logits, box_regression, proposals, image_shapes)
         detections = torch.cat(boxes)

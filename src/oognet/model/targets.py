@@ -59,7 +59,9 @@ from oognet.model.loss import grasp_loss
 ANGLE_ENCODINGS = ("angle", "cos_sin", "bins")
 DEFAULT_ANGLE_BINS = 6  # as FCGN's k = 6 oriented anchors (Zhou et al. 2018): 30° bins
 GRASP_TARGETS = ("nearest", "best")
-_LOG_SIZE_CLIP = math.log(1000.0 / 16)  # as torchvision's BoxCoder: keeps exp() finite
+# |t_w|, |t_h| decoded at most (torchvision BoxCoder's bound, here on both sides): the decoded
+# w and h stay finite and > 0 whatever a network outputs (an evaluator rejects w or h <= 0).
+LOG_SIZE_CLIP = math.log(1000.0 / 16)
 
 
 def wrap_angle(theta_rad: Tensor) -> Tensor:
@@ -127,8 +129,8 @@ class GraspCoder:
     def decode(self, codes: Tensor, rois: Tensor) -> Tensor:
         """Codes ``(R, D)`` and ROIs ``(R, 4)`` -> grasps ``(R, 5)``, θ in ``[-π/2, π/2)``."""
         cx, cy, pw, ph, s = self._roi_geometry(rois)
-        tw = codes[:, 2].clamp(max=_LOG_SIZE_CLIP)
-        th = codes[:, 3].clamp(max=_LOG_SIZE_CLIP)
+        tw = codes[:, 2].clamp(-LOG_SIZE_CLIP, LOG_SIZE_CLIP)
+        th = codes[:, 3].clamp(-LOG_SIZE_CLIP, LOG_SIZE_CLIP)
         if self.angle_bins:
             b = self.angle_bins
             best = codes[:, 4 + b:].argmax(dim=1, keepdim=True)
