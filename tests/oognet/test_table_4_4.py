@@ -14,6 +14,7 @@ import platform
 import numpy as np
 import pytest
 import torch
+import torchvision
 from omegaconf import OmegaConf
 
 
@@ -228,8 +229,6 @@ def _imagenet_stand_in(path, backbone: str, seed: int) -> dict[str, torch.Tensor
     """A torchvision ``backbone`` state dict saved at ``path`` whose batch-norm statistics are
     seeded random numbers, so that a model built from it can be told from one that was not:
     with ImageNet weights the backbones freeze their batch norms, and training keeps them."""
-    import torchvision
-
     g = torch.Generator().manual_seed(seed)
     with torch.random.fork_rng():  # the same convolutions at every run, global RNG untouched
         torch.manual_seed(seed)
@@ -262,12 +261,13 @@ def test_full_profile_names_every_missing_weights_file_before_training(table, tm
     with pytest.raises(FileNotFoundError) as err:
         table.main(base)
     message = str(err.value)
-    for name in ("resnet50-0676ba61.pth", "resnet101-63fe2227.pth"):
-        assert str(tmp_path / "none" / name) in message
+    files = table.RESNET_WEIGHT_FILES
+    for backbone in ("resnet50", "resnet101"):
+        assert str(tmp_path / "none" / files[backbone]) in message
     assert "--no-pretrained" in message
     with pytest.raises(FileNotFoundError) as err:  # GR-ConvNet's row needs the detector's alone
         table.main([*base, "--rows", "grconvnet_rgbd"])
-    assert "resnet50-0676ba61.pth" in str(err.value) and "resnet101" not in str(err.value)
+    assert files["resnet50"] in str(err.value) and files["resnet101"] not in str(err.value)
     assert not (tmp_path / "run" / "checkpoints").exists()  # nothing trained
 
 
