@@ -1,6 +1,6 @@
 """OOGNet wired end to end (thesis 4.4, Fig. 4.5): shapes, foreground-only grasp branch, empty
-targets, weights loading, export round trip and a tiny overfit, on the ResNet-18 profile with
-64×64 synthetic RGB-D scenes.
+targets, weights loading, export round trip, one SGD step and a tiny overfit to full mAPg, on
+the ResNet-18 profile with 64×64 synthetic RGB-D scenes.
 
 Shapes: N images, R objects, G grasps, K classes.
 """
@@ -15,9 +15,11 @@ import torch
 from torchvision.models import resnet18
 from torchvision.models.detection.image_list import ImageList
 
+from oognet.metrics.mapg import mapg
 from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
 from oognet.model.backbone import TwoStreamBackbone
 from oognet.model.rpn import fit_anchor_sizes, input_scale
+from oognet.training import ground_truth_of, optimizer_and_schedule, predictions_of
 
 SIZE = 64
 SMALL = {"min_size": SIZE, "max_size": SIZE, "rois_per_image": 32, "rpn_post_nms_top_n": (100, 50)}
@@ -394,14 +396,41 @@ def test_export_round_trip_keeps_stats_config_and_outputs(batch, tmp_path: Path)
             assert torch.allclose(da[key].float(), db[key].float(), atol=1e-5)
 
 
-@pytest.mark.slow
-def test_tiny_model_overfits_two_scenes(batch):
+def test_one_sgd_step_of_the_thesis_recipe_lowers_the_loss_on_a_fixed_batch(batch):
+    """One step of 4.6.3's optimiser (SGD, lr 1e-4, momentum 0.9) lowers the joint loss (RPN
+    + eq. 4.8) on the same batch. The seed is reset before each forward, so both see the same
+    anchor and ROI samples and dropout masks; batch norm normalises by the batch either way."""
     rgb, depth, targets = batch
     model = small_model()
     model.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
-    optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+    def joint_loss() -> torch.Tensor:
+        torch.manual_seed(1)
+        return sum(model(rgb, depth, targets).values())
+
+    optimiser, _ = optimizer_and_schedule(list(model.parameters()), "sgd", lr=1e-4,
+                                          momentum=0.9, weight_decay=0.0, warmup_iters=0,
+                                          lr_step_iters=10_000, lr_gamma=0.1)
+    before = joint_loss()
+    optimiser.zero_grad()
+    before.backward()
+    optimiser.step()
+    with torch.no_grad():
+        after = joint_loss()
+    assert torch.isfinite(before) and after < before
+
+
+@pytest.mark.slow
+def test_tiny_model_overfits_two_scenes_to_full_mapg(batch):
+    """120 Adam steps on two scenes: the joint loss falls to under half its start and, scored
+    on the same scenes by the evaluator (4.7.3), every object is found with a correct grasp
+    ranked first (mAPg 1.0). At lr 3e-4 this held from step 100 to 150 at torch seeds 0-4."""
+    rgb, depth, targets = batch
+    model = small_model()
+    model.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
+    optimiser = torch.optim.Adam(model.parameters(), lr=3e-4)
     history = []
-    for _ in range(30):
+    for _ in range(120):
         losses = model(rgb, depth, targets)
         total = sum(losses.values())
         optimiser.zero_grad()
@@ -410,6 +439,12 @@ def test_tiny_model_overfits_two_scenes(batch):
         history.append(total.item())
     assert all(math.isfinite(v) for v in history)
     assert sum(history[-5:]) / 5 < 0.5 * history[0]
+    model.eval()
+    with torch.no_grad():
+        out = model(rgb, depth)
+    truth = [ground_truth_of({"rgb": r, "target": t}) for r, t in zip(rgb, targets, strict=True)]
+    score, per_class = mapg(truth, [predictions_of(d) for d in out])
+    assert per_class == {1: 1.0, 2: 1.0} and score == 1.0
 
 
 def test_input_scale_follows_the_rcnn_transform():
