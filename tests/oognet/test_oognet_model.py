@@ -334,6 +334,29 @@ def test_local_weights_go_into_both_streams_and_the_grasp_trunk(tmp_path: Path):
     assert torch.equal(trunk[-1][-1].conv2.weight, net.layer4[-1].conv2.weight)
 
 
+def test_new_layers_start_from_n_0_0_02_and_the_resnet_parts_from_the_weights_file(
+        tmp_path: Path):
+    """4.6.2: the layers ResNet does not have (RPN head, class/box head and predictor, the grasp
+    branch's fully connected layers) start from N(0, 0.02) with zero biases; the streams and
+    the grasp trunk keep the weights file's values."""
+    net = resnet18(weights=None)
+    path = tmp_path / "resnet18.pth"
+    torch.save(net.state_dict(), path)
+    model = oognet(2, backbone="resnet18", weights_path=path)
+    heads = model.roi_heads
+    new = [m for part in (model.rpn.head, heads.box_head, heads.box_predictor,
+                          heads.grasp_head.fc)
+           for m in part.modules() if isinstance(m, torch.nn.Conv2d | torch.nn.Linear)]
+    assert len(new) >= 6
+    for layer in new:
+        w = layer.weight.detach()
+        if w.numel() >= 2000:  # enough draws for the sample std to be within 10 % of 0.02
+            assert abs(w.std().item() - 0.02) < 0.002 and abs(w.mean().item()) < 0.002
+        assert w.abs().max() < 0.02 * 7 and torch.equal(layer.bias, torch.zeros_like(layer.bias))
+    assert torch.equal(heads.grasp_head.trunk[0].conv1.weight, net.layer3[1].conv1.weight)
+    assert torch.equal(model.backbone.depth_stream[0].weight, net.conv1.weight)
+
+
 def test_resnet_box_head_is_a_separate_copy_of_the_grasp_trunk(batch, tmp_path: Path):
     rgb, depth, targets = batch
     net = resnet18(weights=None)
