@@ -81,6 +81,17 @@ def test_thesis_configuration_is_resnet101_batch16_30_epochs(compose_train):
     assert cfg.model.epochs.end_to_end == 30 and cfg.data.augment is not None
 
 
+def test_leading_cpu_variant_is_oognet_cpu_with_its_three_table_4_4_overrides(compose_train):
+    """``experiment=oognet_cpu_deep_head_stride4_cells`` is the run of the README's Table 4.4
+    summary that led the baseline: ``oognet_cpu`` with exactly those three overrides."""
+    named = compose_train(["experiment=oognet_cpu_deep_head_stride4_cells"])
+    by_hand = compose_train(["experiment=oognet_cpu", "model.box_head=resnet",
+                             "+model.profile.stream_stride=4", "model.grasp_output=cells"])
+    assert named.model == by_hand.model and named.data == by_hand.data
+    assert named.trainer == by_hand.trainer and named.seed == by_hand.seed
+    assert named.experiment_name == "oognet_cpu_deep_head_stride4_cells"
+
+
 def test_missing_weights_file_names_the_field_and_the_opt_out(toy_root, tmp_path):
     cfg = compose_run_config(["experiment=oognet", f"data.root={toy_root}",
                               f"model.weights_path={tmp_path}/none.pth"], tmp_path)
