@@ -1,5 +1,5 @@
-"""Shared fixtures of the grasp tests: one torch thread, a toy grasp dataset writer, and
-the scripts under test as modules."""
+"""Shared fixtures of the grasp tests: one torch thread, a toy grasp dataset writer, the loss
+around one optimiser step, and the scripts under test as modules."""
 
 from __future__ import annotations
 
@@ -60,6 +60,25 @@ def write_boxes_dataset(root: Path, n_images: int = 10, seed: int = 0) -> Path:
 def boxes_dataset() -> Callable[..., Path]:
     """:func:`write_boxes_dataset`, for tests and module-scoped fixtures."""
     return write_boxes_dataset
+
+
+def losses_around_one_step(loss: Callable[[], torch.Tensor],
+                           optimizer: torch.optim.Optimizer) -> tuple[torch.Tensor, torch.Tensor]:
+    """The loss before and after one ``optimizer`` step on it. ``loss`` must draw the same
+    samples on every call (reset the seed inside it), so only the step can change it."""
+    before = loss()
+    optimizer.zero_grad()
+    before.backward()
+    optimizer.step()
+    with torch.no_grad():
+        after = loss()
+    return before, after
+
+
+@pytest.fixture(scope="session")
+def one_step() -> Callable[..., tuple[torch.Tensor, torch.Tensor]]:
+    """:func:`losses_around_one_step`, for the one-step tests of each model."""
+    return losses_around_one_step
 
 
 def load_script(name: str):

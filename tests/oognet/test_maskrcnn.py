@@ -153,7 +153,7 @@ def test_missing_or_wrong_weights_fail_clearly(tmp_path, toy_root):
 
 
 @pytest.mark.unit
-def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root):
+def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root, one_step):
     dataset = GraspDataset(toy_root)
     images, targets = split_batch([dataset[0], dataset[1]])
     model = small_model()
@@ -168,12 +168,7 @@ def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root):
                                "loss_objectness", "loss_rpn_box_reg"}
         return sum(losses.values())
 
-    before = loss()
-    optimizer.zero_grad()
-    before.backward()
-    optimizer.step()
-    with torch.no_grad():
-        after = loss()
+    before, after = one_step(loss, optimizer)
     assert torch.isfinite(before) and after < before, (before.item(), after.item())
 
 

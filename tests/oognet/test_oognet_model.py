@@ -419,7 +419,7 @@ def test_export_round_trip_keeps_stats_config_and_outputs(batch, tmp_path: Path)
             assert torch.allclose(da[key].float(), db[key].float(), atol=1e-5)
 
 
-def test_one_sgd_step_of_the_thesis_recipe_lowers_the_loss_on_a_fixed_batch(batch):
+def test_one_sgd_step_of_the_thesis_recipe_lowers_the_loss_on_a_fixed_batch(batch, one_step):
     """One step of 4.6.3's optimiser (SGD, lr 1e-4, momentum 0.9) lowers the joint loss (RPN
     + eq. 4.8) on the same batch. The seed is reset before each forward, so both see the same
     anchor and ROI samples and dropout masks; batch norm normalises by the batch either way."""
@@ -434,13 +434,8 @@ def test_one_sgd_step_of_the_thesis_recipe_lowers_the_loss_on_a_fixed_batch(batc
     optimiser, _ = optimizer_and_schedule(list(model.parameters()), "sgd", lr=1e-4,
                                           momentum=0.9, weight_decay=0.0, warmup_iters=0,
                                           lr_step_iters=10_000, lr_gamma=0.1)
-    before = joint_loss()
-    optimiser.zero_grad()
-    before.backward()
-    optimiser.step()
-    with torch.no_grad():
-        after = joint_loss()
-    assert torch.isfinite(before) and after < before
+    before, after = one_step(joint_loss, optimiser)
+    assert torch.isfinite(before) and after < before, (before.item(), after.item())
 
 
 @pytest.mark.slow
