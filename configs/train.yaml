@@ -10,7 +10,7 @@ defaults:
   - hydra: default
   - experiment: mi_csp_cnn
 
-task: eeg            # which runner train.py dispatches to
+runner: eegnets.training.run_experiment  # what train.py calls with (cfg, output_dir)
 experiment_name: ???  # set by the experiment file; names the output folder
 seed: 0              # base seed; each (subject, run) fit uses seed + 1000*subject + run
 runs: 5              # evaluation runs per subject: held-out sessions (4:1) or folds

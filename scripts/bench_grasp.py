@@ -1,70 +1,47 @@
-"""Benchmarks of issue 4: pybullet scenes generated per second, and evaluator (mAPg +
-pycocotools detection mAP + top-1 grasp success) time for 1,000 images.
+"""Benchmarks of the grasp data tools: pybullet scenes generated per second, evaluator time.
 
-    python scripts/bench_grasp.py [--scenes 20] [--eval-images 1000]
+    python scripts/bench_grasp.py [--scenes 20] [--eval-images 1000] [--out outputs/bench_grasp]
 
-The evaluator input is synthetic: per image 3-5 objects with 6 ground-truth grasps each, and
-one detection per object (jittered box and grasp) plus one false positive.
+The evaluator (mAPg + pycocotools detection mAP + top-1 grasp success) runs once on synthetic
+input (:mod:`oognet.evaluation.evaluator_bench`); the generator renders ``--scenes`` scenes
+(seed 123) into a temporary folder, its time including the atomic write and final validation.
+Writes ``bench_grasp.csv``, ``bench_grasp.md`` and ``run.json`` into ``--out``.
 """
 
 from __future__ import annotations
 
-import argparse
-import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
+from bcirun.cli import RunOutputs, script_parser, write_outputs
+from bcirun.tables import markdown_table
+from oognet.evaluation.evaluator_bench import bench_evaluator, bench_generator
 
-from oognet.metrics.mapg import GroundTruth, Predictions, evaluate
-from oognet.sim.generate import generate_dataset
-
-
-def synthetic_eval_input(n_images: int, seed: int = 0):
-    """Ground truth and predictions as described in the module docstring."""
-    rng = np.random.default_rng(seed)
-    gts, preds = [], []
-    for _ in range(n_images):
-        k = int(rng.integers(3, 6))
-        xy = rng.uniform(60, 500, (k, 2))
-        size = rng.uniform(40, 120, (k, 2))
-        boxes = np.column_stack([xy, xy + size])
-        labels = rng.choice(17, k, replace=False) + 1
-        centres = (boxes[:, :2] + boxes[:, 2:]) / 2
-        grasps = [np.column_stack([c + rng.normal(0, 5, (6, 2)), rng.uniform(20, 50, 6),
-                                   rng.uniform(8, 15, 6), rng.uniform(-np.pi / 2, np.pi / 2, 6)])
-                  for c in centres]
-        gts.append(GroundTruth(boxes, labels, grasps))
-        pg = np.array([g[rng.integers(6)] + np.r_[rng.normal(0, 4, 2), 0, 0,
-                                                  rng.normal(0, 0.3)] for g in grasps])
-        fp_box = np.r_[rng.uniform(0, 400, 2), 0, 0]
-        fp_box[2:] = fp_box[:2] + 50
-        preds.append(Predictions(
-            boxes=np.vstack([boxes + rng.normal(0, 6, boxes.shape), fp_box]),
-            labels=np.r_[labels, rng.integers(1, 18)], scores=rng.uniform(0, 1, k + 1),
-            grasps=np.vstack([pg, [fp_box[0] + 25, fp_box[1] + 25, 30, 10, 0]])))
-    return gts, preds
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap = script_parser(__doc__, ROOT / "outputs" / "bench_grasp")  # --seed: the evaluator input
     ap.add_argument("--scenes", type=int, default=20)
     ap.add_argument("--eval-images", type=int, default=1000)
     args = ap.parse_args()
-    gts, preds = synthetic_eval_input(args.eval_images)
-    start = time.perf_counter()
-    ev = evaluate(gts, preds)
-    t = time.perf_counter() - start
-    print(f"evaluator: {args.eval_images} images, {sum(len(g.labels) for g in gts)} objects: "
-          f"{t:.2f} s (mAPg {100 * ev.mapg:.1f}, det mAP {100 * ev.detection_map:.1f}, "
-          f"top-1 {100 * ev.top1_grasp_success:.1f})")
+    b = bench_evaluator(args.eval_images, args.seed)
+    ev, seconds = b.evaluation, b.timing.median_ms / 1000
+    print(f"evaluator: {b.n_images} images, {b.n_objects} objects: {seconds:.2f} s (mAPg "
+          f"{100 * ev.mapg:.1f}, det mAP {100 * ev.detection_map:.1f}, top-1 "
+          f"{100 * ev.top1_grasp_success:.1f})")
+    rows = [{"benchmark": "evaluator", "items": b.n_images, "seconds": round(seconds, 2),
+             "per_s": round(b.n_images / seconds, 1), "threads": b.timing.threads}]
     if args.scenes:
-        with tempfile.TemporaryDirectory() as tmp:
-            st = generate_dataset(Path(tmp) / "bench", n_images=args.scenes, seed=123,
-                                  progress=False, n_preview=0)
+        st = bench_generator(args.scenes)
         print(f"generator: {st.images} scenes, {st.objects} objects, {st.grasps} grasps, "
               f"{st.attempts} attempts in {st.seconds:.1f} s = {st.scenes_per_s:.2f} scenes/s "
               f"(incl. the atomic write and final validation)")
+        rows.append({"benchmark": "generator", "items": st.images, "seconds": round(st.seconds, 1),
+                     "per_s": round(st.scenes_per_s, 2), "threads": b.timing.threads})
+    table = markdown_table(["benchmark", "items", "seconds", "per second"],
+                           [[r["benchmark"], r["items"], r["seconds"], r["per_s"]] for r in rows])
+    write_outputs(args.out, RunOutputs({"bench_grasp.csv": rows}, {"bench_grasp.md": table + "\n"}),
+                  args)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,4 @@
-"""Thesis Table 4.1 (comparison of EEG classifiers) and Table 4.3 (Friedman tests) from real
-runs: every row is trained and tested on the chosen data and protocol (within subject by
-default), and printed beside the thesis' value.
+"""Thesis Table 4.1 (EEG classifiers compared) and Table 4.3 (Friedman tests) from real runs.
 
     python scripts/table_4_1.py                                  # synthetic, 10 subjects x 5
     python scripts/table_4_1.py --subjects 1 2 3 --runs 2        # quicker
@@ -8,124 +6,22 @@ default), and printed beside the thesis' value.
     python scripts/table_4_1.py --signals MI --data MI=physionet_mi \\
         --override data.root=/data/eegmmidb                      # a real MI dataset
 
-Rows are scikit-learn pipelines (features + classifier, ``eegnets.evaluation``) or CNN
-experiments of ``train.py`` (``eegnets.training``), both on the same subjects, split
-protocol and runs. "Features + CNN" rows feed feature maps (STFT log-power maps, stationary
-wavelet details, or the mRMR-selected samples as one row) to the same Fig. 4.2 CNN through
-``eegnets.classifiers.cnn.CNNClassifier``. A row left out with --rows is printed as "not
-run". Reference rows (not in the thesis) join the same runs when their optional package is
-installed (``pip install -e '.[reference]'``; otherwise "not run", with a note): a
-Riemannian pipeline (pyRiemann: tangent space of covariances, xDAWN covariances for P300)
-and a braindecode network (ShallowFBCSPNet for MI, EEGNet for P300; budget in
-``eegnets.reference.BRAINDECODE_BUDGET``). ``--protocol loso`` evaluates every row leaving
-one subject out. Writes ``table_4_1.csv``, ``table_4_1.md``, ``table_4_3.md`` and the
-per-run ``rows.csv`` into --out.
+The rows are those of ``eegnets.thesis_tables.table_4_1``. Writes rows.csv, table_4_1.csv,
+table_4_1.md, table_4_3.md and run.json into --out.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
-from sklearn.base import BaseEstimator
-from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import StandardScaler
-
-from eegnets.classifiers import make_classifier
-from eegnets.classifiers.cnn import CNNClassifier
-from eegnets.epochs import SubjectEpochs
-from eegnets.features import MRMRSelector, STFTFeatures
-from eegnets.features.csp_variants import csp_log_variance
-from eegnets.features.maps import FlattenMaps, WaveletMaps
-from eegnets.features.samples import DecimatedSamples
-from eegnets.io import atomic_write_text
-from eegnets.reporting import write_csv
-from eegnets.tables import (
-    METRICS,
-    Row,
-    comparison_table,
-    friedman_table,
-    reference_rows,
-    run_rows,
-    signal_overrides,
-    table_parser,
-)
-
-DATA = {"MI": ("synthetic_mi", ()), "P300": ("synthetic_p300", ())}
-THESIS_4_3 = {("MI", "ca"): "71.52 / 16.91", ("MI", "kappa"): "61.66 / 16.91",
-              ("P300", "ca"): "65.13 / 15.50", ("P300", "kappa"): "33.03 / 15.50"}
-
-
-def _row(signal: str, name: str, thesis: tuple[float, float, float, float], **kw) -> Row:
-    """A Table 4.1 row; ``thesis`` is (CA %, TPR, FPR, kappa)."""
-    return Row(signal, name, dict(zip(METRICS, thesis, strict=True)), **kw)
-
-
-def _csp(name: str, **params) -> Callable[[SubjectEpochs], BaseEstimator]:
-    """One-vs-rest CSP log-variance features (eqs. 4.1, 2.30) + a registry classifier."""
-    return lambda e: make_pipeline(csp_log_variance(n_filters=2),
-                                   make_classifier(name, **params))
-
-
-def _samples(name: str, **params) -> Callable[[SubjectEpochs], BaseEstimator]:
-    """Decimated 1-10 Hz samples of Fz/Cz/Pz + a registry classifier."""
-    return lambda e: make_pipeline(DecimatedSamples(step=5), make_classifier(name, **params))
-
-
-ROWS = (
-    _row("MI", "LSVM", (85.80, 0.85, 0.07, 0.83), make=_csp("lsvm")),
-    _row("MI", "KSVM-RBF", (87.55, 0.86, 0.06, 0.86), make=_csp("rbf_svm")),
-    _row("MI", "IT2FS", (90.54, 0.88, 0.06, 0.88), make=_csp("it2fs")),
-    _row("MI", "GT2FS", (90.65, 0.89, 0.04, 0.87), make=_csp("gt2fs")),
-    _row("MI", "BPNN", (89.82, 0.86, 0.08, 0.82), make=_csp("mlp")),
-    _row("MI", "CNN", (92.26, 0.92, 0.04, 0.89), experiment="mi_cnn"),
-    _row("MI", "STFT + CNN", (94.32, 0.94, 0.05, 0.90), make=lambda e: make_pipeline(
-        STFTFeatures(sfreq_hz=e.sfreq, flatten=False), FlattenMaps(),
-        CNNClassifier(kernel_time=(3, 3, 3), pool_time=(1, 1, 2)))),
-    _row("MI", "DWT + CNN", (94.75, 0.95, 0.04, 0.90), make=lambda e: make_pipeline(
-        WaveletMaps(level=3), CNNClassifier(kernel_time=(11, 7, 5), pool_time=(8, 4, 4)))),
-    _row("MI", "CSP + CNN", (95.58, 0.96, 0.05, 0.91), experiment="mi_csp_cnn"),
-    _row("P300", "SWLDA", (90.23, 0.84, 0.07, 0.83), make=_samples("swlda", scale=False)),
-    _row("P300", "LSVM", (90.81, 0.86, 0.05, 0.86), make=_samples("lsvm",
-                                                                 class_weight="balanced")),
-    _row("P300", "KSVM-RBF", (92.56, 0.90, 0.05, 0.88), make=_samples("rbf_svm",
-                                                                     class_weight="balanced")),
-    _row("P300", "BPNN", (89.80, 0.84, 0.04, 0.86), make=_samples("mlp")),
-    _row("P300", "CNN", (93.95, 0.90, 0.04, 0.90), experiment="p300_cnn"),
-    _row("P300", "ICA + CNN", (95.12, 0.91, 0.04, 0.90), experiment="p300_ica_cnn"),
-    _row("P300", "MRMR + CNN", (94.05, 0.90, 0.03, 0.89), make=lambda e: make_pipeline(
-        DecimatedSamples(step=5), StandardScaler(), MRMRSelector(n_features=20),
-        CNNClassifier(kernel_time=(5, 3, 3), pool_time=(2, 2, 2), max_epochs=15))),
-    _row("P300", "PCA + CNN", (96.30, 0.91, 0.03, 0.90), experiment="p300_pca_cnn"),
-)
-
-
-REFERENCES, REFERENCE_NOTES = reference_rows(list(DATA))
+from bcirun.cli import write_outputs
+from eegnets.tables import table_parser
+from eegnets.thesis_tables.table_4_1 import DATA, DEFAULT_OUT, table_4_1
 
 
 def main() -> None:
-    ap = table_parser(__doc__.splitlines()[0], list(DATA), "outputs/table_4_1")
+    ap = table_parser(__doc__, list(DATA), DEFAULT_OUT)
     ap.add_argument("--rows", nargs="*", default=[], help="only these classifier names")
     args = ap.parse_args()
-
-    results: list[dict] = []
-    for signal in args.signals:
-        rows = [r for r in ROWS + REFERENCES
-                if r.signal == signal and (not args.rows or r.name in args.rows)]
-        results += run_rows(rows, signal_overrides(args, signal, DATA), args.subjects,
-                            args.runs, args.seed, args.out / signal)
-    write_csv(args.out / "rows.csv", results)
-    table, md = comparison_table(ROWS + REFERENCES, results, (*METRICS, "ct_s"))
-    write_csv(args.out / "table_4_1.csv", table)
-    atomic_write_text(args.out / "table_4_1.md", md)
-    md43 = friedman_table(results, args.signals, THESIS_4_3)
-    atomic_write_text(args.out / "table_4_3.md", md43)
-    print("\nTable 4.1 (ours: mean over subjects of per-subject means; ± std across subjects)\n")
-    print(md)
-    print("Table 4.3 (Friedman tests over subjects, ranks from per-subject means)\n")
-    print(md43)
-    for note in REFERENCE_NOTES:
-        print(f"note: {note}")
-    print(f"outputs: {args.out}")
+    write_outputs(args.out, table_4_1(args), args)
 
 
 if __name__ == "__main__":

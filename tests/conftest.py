@@ -1,49 +1,33 @@
-"""Shared fixtures: small synthetic recordings and the thesis' two paradigms."""
+"""Fixtures shared by the packages' tests, and markers by directory: each test under
+``tests/<package>/`` is marked with that package's name (``-m oognet``), each test directly
+under ``tests/`` with ``project`` (configs, ``train.py``, the import rule)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 from omegaconf import DictConfig
 
-from eegnets.config import compose_run_config
-from eegnets.epochs import Paradigm
-from eegnets.montage import MI_CHANNELS, P300_CHANNELS
-from eegnets.preprocessing import BandpassSpec
-from eegnets.synthetic import SyntheticMotorImagery, SyntheticP300
+from bcirun.config import compose_run_config
+
+TESTS = Path(__file__).resolve().parent
+PACKAGE_MARKERS = ("bcirun", "eegnets", "oognet", "system")
+
+
+def directory_marker(path: Path) -> str:
+    """The marker of a test file at ``path``: its package folder's name, else ``project``."""
+    parts = path.resolve().relative_to(TESTS).parts
+    return parts[0] if len(parts) > 1 and parts[0] in PACKAGE_MARKERS else "project"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        item.add_marker(directory_marker(Path(item.fspath)))
 
 
 @pytest.fixture
 def compose_train(tmp_path) -> Callable[[list[str]], DictConfig]:
     """Compose ``configs/train.yaml`` with overrides as a run in ``tmp_path`` would see it."""
     return lambda overrides: compose_run_config(overrides, tmp_path)
-
-
-@pytest.fixture(scope="session")
-def mi_paradigm() -> Paradigm:
-    return Paradigm(name="mi", classes=("left", "right", "feet"),
-                    event_map={"left": "left", "right": "right", "feet": "feet"},
-                    ignore=("fixation", "rest"),
-                    picks=MI_CHANNELS, tmin_s=0.5, tmax_s=3.5,
-                    band=BandpassSpec(8.0, 24.0, "ellip", 3))
-
-
-@pytest.fixture(scope="session")
-def p300_paradigm() -> Paradigm:
-    return Paradigm(name="p300", classes=("nontarget", "target"),
-                    event_map={"nontarget": "nontarget", "target": "target"},
-                    ignore=("fixation", "cue"),
-                    picks=P300_CHANNELS, tmin_s=0.0, tmax_s=1.0,
-                    band=BandpassSpec(1.0, 10.0, "cheby1", 4, rp_db=0.5))
-
-
-@pytest.fixture(scope="session")
-def mi_with_rest() -> SyntheticMotorImagery:
-    return SyntheticMotorImagery(n_subjects=2, n_sessions=2, trials_per_session=40,
-                                 classes=("left", "right", "feet", "rest"))
-
-
-@pytest.fixture(scope="session")
-def p300_source() -> SyntheticP300:
-    return SyntheticP300(n_subjects=2, n_sessions=3, trials_per_session=20)

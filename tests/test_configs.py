@@ -4,22 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hydra.utils import instantiate
+from hydra.utils import get_method, instantiate
 from omegaconf import OmegaConf
 
-from eegnets.config import CONFIGS, compose_run_config
+from bcirun.config import compose_run_config, find_configs
 from eegnets.epochs import Paradigm, load_subject_epochs
 from eegnets.features.ica import ICAProjection
 from eegnets.models import EEGCNN
 from eegnets.montage import MI_CHANNELS, P300_CHANNELS
 from eegnets.projections import IdentityProjection, OneVsRestCSP, SpatialPCA
 
-pytestmark = pytest.mark.unit
-
+CONFIGS = find_configs()
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
 # the grasp and Mask R-CNN experiments have their own tests in tests/oognet
 EEG_EXPERIMENTS = [e for e in EXPERIMENTS
-                   if compose_run_config([f"experiment={e}"], "/tmp").task == "eeg"]
+                   if compose_run_config([f"experiment={e}"], "/tmp").runner.startswith("eegnets.")]
 
 
 def test_all_expected_experiments_exist():
@@ -34,8 +33,8 @@ def test_default_is_mi_csp_cnn(compose_train):
 
 
 def test_every_experiment_has_a_runner():
-    tasks = {e: compose_run_config([f"experiment={e}"], "/tmp").task for e in EXPERIMENTS}
-    assert set(tasks.values()) == {"eeg", "grasp", "maskrcnn"}
+    runners = {e: compose_run_config([f"experiment={e}"], "/tmp").runner for e in EXPERIMENTS}
+    assert all(callable(get_method(r)) for r in runners.values())  # each names a function
     assert {"mi_csp_cnn", "p300_pca_cnn"} <= set(EEG_EXPERIMENTS)
 
 

@@ -6,7 +6,7 @@
 defaults:
   - override /data: grasp
   - override /model: maskrcnn
-task: maskrcnn
+runner: oognet.training.maskrcnn.run_maskrcnn_experiment
 experiment_name: maskrcnn
 data:
   batch_size: 2

@@ -5,7 +5,7 @@
 defaults:
   - override /data: grasp
   - override /model: oognet
-task: grasp
+runner: oognet.training.grasp.run_grasp_experiment
 experiment_name: oognet
 trainer:
   enable_progress_bar: true   # one bar per epoch of each stage

@@ -7,6 +7,7 @@
 # uses AdamW at 1e-3 with a 50-step warm-up, divided by 10 after 450 steps (ours).
 defaults:
   - oognet
+  - override /model/oognet_profile: resnet18
   - _self_
 experiment_name: oognet_cpu
 data:
@@ -15,7 +16,6 @@ data:
   batch_size: 4
   num_workers: 2   # augmentation (~0.3 s per image) overlaps the optimiser step
 model:
-  backbone: resnet18
   pretrained: false
   weights_path: null
   profile:

@@ -10,8 +10,7 @@ net:                  # keyword arguments of eegnets.models.EEGCNN (stored in ch
   kernel_chans: 1
   hidden: [64]
   dropout: 0.5
-optimizer:
-  _target_: torch.optim.AdamW
-  _partial_: true
+optimizer:            # fields of bcirun.optim.make_optimizer
+  name: adamw
   lr: 3.0e-3
   weight_decay: 1.0e-2

@@ -1,6 +1,7 @@
 # Mask R-CNN for object detection and centroids (4.3.2, eq. 4.3), RGB only. num_classes and
-# class names come from the dataset. Built by oognet.maskrcnn.build_model with
-# oognet.maskrcnn.maskrcnn; the thesis does not say how it trained it: torchvision's recipe.
+# class names come from the dataset. Built by oognet.training.maskrcnn.build_model with
+# oognet.detection.model.maskrcnn; the thesis does not say how it trained it: torchvision's
+# recipe.
 name: MaskRCNN
 backbone: resnet50     # resnet50: torchvision's maskrcnn_resnet50_fpn layout | resnet18 (CPU)
 pretrained: true       # false = explicit random start (weights_path is then ignored)
@@ -13,9 +14,11 @@ max_size: 640
 detections_per_img: 100 # most objects returned per image (torchvision's default)
 mask_threshold: 0.5    # mask probability above which a pixel is the object (masks, centroids)
 optimizer:             # torchvision's reference: SGD, lr 0.02 for 16 images, scaled to batch 2
+  name: sgd            # fields of oognet.optim.optimizer_and_schedule
   lr: 2.5e-3
   momentum: 0.9
   weight_decay: 1.0e-4
   lr_step_iters: 10000 # lr multiplied by lr_gamma every lr_step_iters steps
   lr_gamma: 0.1
+  warmup_iters: 0      # a plain step decay
 epochs: 10

@@ -1,10 +1,14 @@
 # OOGNet (4.4, Fig. 4.5) and its training (4.6.2-4.6.3). num_classes and class names come from
-# the dataset. Built by oognet.training.build_model with oognet.model.oognet.
+# the dataset. Built by oognet.training.grasp.build_model with oognet.model.oognet.
+# backbone and profile (the network's sizes) come from model/oognet_profile: resnet101 (4.4.1)
+# or resnet18 (the CPU profile, same split of a smaller ResNet): model/oognet_profile=resnet18.
+defaults:
+  - oognet_profile: resnet101
+  - _self_
 name: OOGNet
-backbone: resnet101    # 4.4.1; resnet18 is the CPU profile (same split of a smaller ResNet)
 pretrained: true       # 4.6.2: ImageNet weights; false = explicit random start (path ignored)
 weights_path: ${paths.data_dir}/weights/resnet101-63fe2227.pth  # torchvision state dict
-anchor_sizes: profile  # 4.4.1: 3 scales x 3 ratios. profile (scaled Faster R-CNN) | fit | [a,b,c] px
+anchor_sizes: profile  # 4.4.1: 3 scales x 3 ratios. profile (model.profile.anchor_sizes) | fit | [a,b,c] px
 angle_encoding: angle  # angle (thesis, 5 codes) | cos_sin (ablation, (cos 2θ, sin 2θ)) | bins
                        # (ablation: orientation bins + an offset each, as FCGN's anchors)
 angle_bins: 6          # bins of the half turn for angle_encoding=bins (FCGN's k = 6)
@@ -18,9 +22,8 @@ loss:                  # eq. 4.8: L_cls + λ[u>=1] L_box + λ'[u>=1] L_grasp
   grasp_weight: 1.0    # λ' (thesis: 1); 0 trains a detector only (ablation)
   grasp_target: nearest # which rectangle of the object is g (thesis silent): nearest (to the ROI
                        # centre) | best (min of eq. 4.9 over the object's rectangles; ablation)
-profile: {}            # overrides of oognet.model.model.PROFILE_DEFAULTS: +model.profile.min_size=96
-optimizer:             # 4.6.3: SGD
-  name: sgd            # sgd (thesis) | adamw (random-start CPU profile)
+optimizer:             # 4.6.3: SGD; fields of oognet.optim.optimizer_and_schedule
+  name: sgd            # sgd (thesis) | adamw (random-start CPU profile; momentum unused)
   lr: 1.0e-4
   momentum: 0.9
   weight_decay: 0.0    # not given in the thesis

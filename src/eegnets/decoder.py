@@ -21,7 +21,30 @@ from eegnets.models import EEGCNN
 
 
 class EEGDecoder(L.LightningModule):
-    """Projection + CNN. ``n_components`` is the projection's output size L."""
+    """Projection + CNN. ``n_components`` is the projection's output size L.
+
+    Parameters
+    ----------
+    ch_names, class_names : sequence of str
+        The input channels (C) and the classes.
+    sfreq : float
+        Sampling rate in Hz.
+    n_times : int
+        Samples per epoch (T).
+    n_components : int
+        Rows of the spatial projection (L); the projection starts as the identity and is set
+        by :meth:`set_projection`.
+    net : dict, optional
+        Keyword arguments of :class:`eegnets.models.EEGCNN`.
+    optimizer : callable, optional
+        ``optimizer(parameters)``; default AdamW (lr 1e-3, weight decay 1e-2).
+    reject_threshold : float, optional
+        Highest softmax probability at or below which a trial is rejected ("no MI", 4.3.1.3).
+    class_weights : sequence of float, optional
+        Weights of the cross-entropy loss by class.
+    paradigm : dict, optional
+        The epoching and filter settings, kept in the checkpoint for online use.
+    """
 
     def __init__(self, ch_names: Sequence[str], class_names: Sequence[str], sfreq: float,
                  n_times: int, n_components: int, net: dict | None = None,

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
-from eegnets.io import atomic_write  # noqa: E402
+from bcirun.files import atomic_write  # noqa: E402
 from eegnets.stats import percent_erd, psd_db  # noqa: E402
 
 

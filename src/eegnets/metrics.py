@@ -14,12 +14,13 @@ is eq. 4.16 exactly; rejections count as a category of their own, as in scikit-l
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+
+from bcirun.timing import time_calls
 
 REJECTED = -1  # label of a rejected trial ("no MI", 4.3.1.3)
 
@@ -88,14 +89,10 @@ def scores_from_confusion(cm: np.ndarray) -> ClassifierScores:
 def single_trial_seconds(predict: Callable[[Any], Any], X: Sequence, n_trials: int = 20
                          ) -> float:
     """CT of Table 4.2: median wall-clock seconds of ``predict`` on one trial at a time
-    (``X[i:i + 1]``, as the online system decodes), after one warm-up call."""
-    predict(X[:1])
-    times = []
-    for i in range(min(n_trials, len(X))):
-        t0 = time.perf_counter()
-        predict(X[i:i + 1])
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    (``X[i:i + 1]``, as the online system decodes) over the first ``n_trials`` trials, after
+    one warm-up call (:func:`bcirun.timing.time_calls`)."""
+    trials = [X[i:i + 1] for i in range(min(n_trials, len(X)))]
+    return time_calls(predict, trials, warmup=1).median_ms / 1000.0
 
 
 def classifier_scores(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int

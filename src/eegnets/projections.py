@@ -28,7 +28,20 @@ def _check_epochs(X: np.ndarray, name: str) -> np.ndarray:
 
 
 class SpatialProjection(TransformerMixin, BaseEstimator):
-    """Base of linear spatial projections; subclasses implement ``_fit_filters``."""
+    """Base of linear spatial projections; subclasses implement ``_fit_filters``.
+
+    Parameters
+    ----------
+    standardize : bool
+        Scale each projected component to unit variance on the training data.
+
+    Attributes
+    ----------
+    filters_ : ndarray
+        (L, C) spatial filters.
+    offset_ : ndarray
+        (L,) offsets added after filtering.
+    """
 
     def __init__(self, standardize: bool = True) -> None:
         self.standardize = standardize
@@ -68,6 +81,15 @@ class OneVsRestCSP(SpatialProjection):
     eq. 2.30 for the class, then of minimal, and so on. With two classes the single CSP's
     two ends serve both. ``reg`` is MNE's covariance regularisation (``None``, a shrinkage
     float, or ``"ledoit_wolf"``, ...). L = n_filters x K.
+
+    Parameters
+    ----------
+    n_filters : int
+        Filters per class (per CSP end for two classes).
+    reg : float, str or None
+        MNE's covariance regularisation.
+    standardize : bool
+        Scale each projected component to unit variance on the training data.
     """
 
     def __init__(self, n_filters: int = 2, reg: float | str | None = None,
@@ -113,6 +135,15 @@ class SpatialPCA(SpatialProjection):
     "that contain the most information for P300 responses". ``fit_on="epochs"`` pools every
     sample of every training epoch, the textbook PCA; on EEG its leading components follow
     the largest background activity (blinks, alpha), not the ERP. Channel means are removed.
+
+    Parameters
+    ----------
+    n_components : int
+        Leading eigenvectors kept (K).
+    fit_on : {"evoked", "epochs"}
+        Covariance of the class-average waveforms, or of every training sample.
+    standardize : bool
+        Scale each projected component to unit variance on the training data.
     """
 
     def __init__(self, n_components: int = 2, fit_on: str = "evoked",
@@ -138,7 +169,13 @@ class SpatialPCA(SpatialProjection):
 
 
 class IdentityProjection(SpatialProjection):
-    """No projection: the CNN reads the filtered channels (the plain "CNN" row of Table 4.1)."""
+    """No projection: the CNN reads the filtered channels (the plain "CNN" row of Table 4.1).
+
+    Parameters
+    ----------
+    standardize : bool
+        Scale each channel to unit variance on the training data.
+    """
 
     def _fit_filters(self, X: np.ndarray, y: np.ndarray | None
                      ) -> tuple[np.ndarray, np.ndarray]:

@@ -23,13 +23,35 @@ BRAINDECODE_BUDGET = {"max_epochs": 60, "patience": 15, "lr": 1e-3, "weight_deca
 
 
 def csp_lda(n_filters: int = 2) -> Pipeline:
-    """One-vs-rest CSP log-variance features + LDA: the textbook MI decoder."""
+    """One-vs-rest CSP log-variance features + LDA: the textbook MI decoder.
+
+    Parameters
+    ----------
+    n_filters : int
+        CSP filters per class contrast.
+
+    Returns
+    -------
+    Pipeline
+        Unfitted.
+    """
     return make_pipeline(csp_log_variance(n_filters=n_filters), LinearDiscriminantAnalysis())
 
 
 def riemann(signal: str) -> Factory:
     """pyRiemann: covariances (xDAWN-filtered, 2 filters per class, for P300; OAS
-    shrinkage) -> tangent space -> logistic regression (class-balanced for P300)."""
+    shrinkage) -> tangent space -> logistic regression (class-balanced for P300).
+
+    Parameters
+    ----------
+    signal : {"MI", "P300"}
+        The paradigm the decoder is for.
+
+    Returns
+    -------
+    callable
+        ``make(epochs)`` -> an unfitted pipeline (pyRiemann is imported when it is called).
+    """
     def make(e: SubjectEpochs) -> BaseEstimator:
         from pyriemann.estimation import Covariances, XdawnCovariances
         from pyriemann.tangentspace import TangentSpace
@@ -43,7 +65,21 @@ def riemann(signal: str) -> Factory:
 
 def braindecode_net(model: str, signal: str) -> Factory:
     """A braindecode network trained with ``BRAINDECODE_BUDGET`` (class-balanced loss for
-    P300) on the preprocessed epochs of the signal's paradigm."""
+    P300) on the preprocessed epochs of the signal's paradigm.
+
+    Parameters
+    ----------
+    model : str
+        A network of ``braindecode.models``.
+    signal : {"MI", "P300"}
+        The paradigm the decoder is for.
+
+    Returns
+    -------
+    callable
+        ``make(epochs)`` -> an unfitted
+    :class:`eegnets.classifiers.braindecode_ref.BraindecodeClassifier`.
+    """
     return lambda e: BraindecodeClassifier(
         model, sfreq_hz=e.sfreq, class_weight="balanced" if signal == "P300" else None,
         **BRAINDECODE_BUDGET)

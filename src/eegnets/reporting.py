@@ -1,12 +1,10 @@
 """Tables and figures of a decoder evaluation: the per-subject table in the form of thesis
-Table 4.2 (mean and standard deviation over runs), CSV files and a confusion-matrix plot.
+Table 4.2 (mean and standard deviation over runs) and a confusion-matrix plot.
 The thesis' values, when given, stand in a separate reference column, never in ours.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -17,23 +15,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from eegnets.io import atomic_write, atomic_write_text  # noqa: E402
+from bcirun.files import atomic_write  # noqa: E402
+from bcirun.tables import markdown_table  # noqa: E402
 
 METRICS: tuple[tuple[str, str, str], ...] = (
     ("ca", "CA(%)", "{:.2f}"), ("tpr", "TPR", "{:.2f}"), ("fpr", "FPR", "{:.2f}"),
     ("kappa", "κ", "{:.2f}"), ("ct_s", "Time(s)", "{:.4f}"))
-
-
-def write_csv(path: str | Path, rows: Sequence[Mapping]) -> Path:
-    """Write dict rows to CSV atomically; columns are the union of the rows' keys in order
-    of first appearance (a row without a key leaves its cell empty)."""
-    if not rows:
-        raise ValueError(f"no rows to write to {path}")
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
-    writer.writeheader()
-    writer.writerows(rows)
-    return atomic_write_text(path, buf.getvalue())
 
 
 def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
@@ -63,10 +50,9 @@ def subject_table_markdown(summary: Sequence[Mapping], title: str,
                           for e in summary]]
     if reference:
         header.append(f"Thesis ({reference.get('source', 'reference')})")
-    lines = [f"**{title}**", "", "| " + " | ".join(header) + " |",
-             "|" + "---|" * len(header)]
+    rows = []
     for key, label, fmt in METRICS:
-        cells = []
+        cells = [label]
         for e in summary:
             cell = fmt.format(e[key])
             if key == "ca":
@@ -75,8 +61,8 @@ def subject_table_markdown(summary: Sequence[Mapping], title: str,
         if reference:
             ref = reference.get(key)
             cells.append("–" if ref is None else fmt.format(ref))
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        rows.append(cells)
+    return f"**{title}**\n\n{markdown_table(header, rows)}\n"
 
 
 def plot_confusion(cm: np.ndarray, class_names: Sequence[str], path: str | Path,

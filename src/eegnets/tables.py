@@ -16,7 +16,9 @@ from hydra.utils import instantiate
 from sklearn.base import BaseEstimator
 from tqdm.auto import tqdm
 
-from eegnets.config import compose_run_config
+from bcirun.cli import script_parser
+from bcirun.config import compose_run_config
+from bcirun.tables import markdown_table
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.evaluation import evaluate_estimator
 from eegnets.reference import braindecode_net, riemann
@@ -43,7 +45,7 @@ class Row:
         return self.make is not None or self.experiment is not None
 
 
-# public decoders run beside the thesis' rows (issue 3): (signal, row, package, factory)
+# public decoders run beside the thesis' rows: (signal, row, package, factory)
 REFERENCE_DECODERS = (
     ("MI", "Riemann (pyRiemann, reference)", "pyriemann", riemann("MI")),
     ("MI", "ShallowFBCSPNet (braindecode, reference)", "braindecode",
@@ -68,14 +70,14 @@ def reference_rows(signals: Sequence[str]) -> tuple[tuple[Row, ...], list[str]]:
     return tuple(rows), notes
 
 
-def table_parser(description: str, signals: Sequence[str], out: str
+def table_parser(doc: str | None, signals: Sequence[str], out: str
                  ) -> argparse.ArgumentParser:
-    """Command-line options shared by the table scripts (subjects, runs, seed, signals, data
-    choice per signal, Hydra overrides, output folder)."""
-    ap = argparse.ArgumentParser(description=description)
+    """Command-line options shared by the table scripts: :func:`bcirun.cli.script_parser`'s
+    ``--out`` and ``--seed``, then subjects, runs, protocol, signals, data choice per signal
+    and Hydra overrides."""
+    ap = script_parser(doc, out)
     ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--protocol", choices=PROTOCOLS, help="evaluation protocol (default: the "
                     "data description's data.split.protocol); loso: leave one subject out, "
                     "--runs seeds per held-out subject")
@@ -83,7 +85,6 @@ def table_parser(description: str, signals: Sequence[str], out: str
     ap.add_argument("--data", nargs="*", default=[], help="SIGNAL=data_config, e.g. "
                     "MI=physionet_mi (the synthetic default's own overrides are then dropped)")
     ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
-    ap.add_argument("--out", type=Path, default=Path(out))
     return ap
 
 
@@ -138,25 +139,22 @@ def comparison_table(rows: Sequence[Row], results: Sequence[dict],
     """One line per row: the mean over subjects of per-subject means (CA with ± std across
     subjects; times in seconds with 4 decimals) next to the thesis' values. Returns CSV rows
     and Markdown."""
-    head = " | ".join(metrics)
-    lines = [f"| signal | classifier | {head} | thesis {head} |",
-             "|" + "---|" * (2 + 2 * len(metrics))]
-    table = []
+    header = ["signal", "classifier", *metrics, f"thesis {metrics[0]}", *metrics[1:]]
+    lines, table = [], []
     for row in rows:
-        ref = " | ".join(f"{row.thesis[m]:g}" if m in row.thesis else "–" for m in metrics)
+        ref = [f"{row.thesis[m]:g}" if m in row.thesis else "–" for m in metrics]
         if not any(r["classifier"] == row.name and r["signal"] == row.signal for r in results):
-            lines.append(f"| {row.signal} | {row.name} | " + " | ".join(
-                ["not run"] + [""] * (len(metrics) - 1)) + f" | {ref} |")
+            lines.append([row.signal, row.name, "not run", *[""] * (len(metrics) - 1), *ref])
             continue
         means = {m: subject_means(results, row.signal, [row.name], m)[:, 0] for m in metrics}
         cells = [f"{means[m].mean():.{4 if m.endswith('_s') else 2}f}"
                  + (f" (±{means[m].std():.2f})" if m == "ca" else "") for m in metrics]
-        lines.append(f"| {row.signal} | {row.name} | " + " | ".join(cells) + f" | {ref} |")
+        lines.append([row.signal, row.name, *cells, *ref])
         table.append({"signal": row.signal, "classifier": row.name,
                       **{m: float(means[m].mean()) for m in metrics},
                       "ca_std_subjects": float(means["ca"].std()) if "ca" in means else "",
                       **{f"thesis_{m}": row.thesis.get(m, "") for m in metrics}})
-    return table, "\n".join(lines) + "\n"
+    return table, markdown_table(header, lines) + "\n"
 
 
 def friedman_table(results: Sequence[dict], signals: Sequence[str],
@@ -164,8 +162,9 @@ def friedman_table(results: Sequence[dict], signals: Sequence[str],
                    ) -> str:
     """Friedman tests (eq. 2.34 / 4.17) over subjects for each signal and metric, Markdown,
     with the rank sums and the thesis' statistic / critical value beside ours."""
-    lines = ["| signal | parameter | classifiers (rank sum) | χ²_F | critical (df) | H0 | "
-             "thesis χ²_F / critical |", "|---|---|---|---|---|---|---|"]
+    header = ["signal", "parameter", "classifiers (rank sum)", "χ²_F", "critical (df)", "H0",
+              "thesis χ²_F / critical"]
+    lines = []
     for signal in signals:
         names = sorted({r["classifier"] for r in results if r["signal"] == signal})
         n_subjects = len({r["subject"] for r in results if r["signal"] == signal})
@@ -174,7 +173,7 @@ def friedman_table(results: Sequence[dict], signals: Sequence[str],
         for key in keys:
             f = friedman_test(subject_means(results, signal, names, key))
             ranks = ", ".join(f"{n} ({s:g})" for n, s in zip(names, f.rank_sums, strict=True))
-            lines.append(f"| {signal} | {key} | {ranks} | {f.chi2_f:.2f} | {f.critical:.2f} "
-                         f"({f.dof}) | {'rejected' if f.rejected else 'accepted'} | "
-                         f"{thesis.get((signal, key), '–')} |")
-    return "\n".join(lines) + "\n"
+            lines.append([signal, key, ranks, f"{f.chi2_f:.2f}", f"{f.critical:.2f} ({f.dof})",
+                          "rejected" if f.rejected else "accepted",
+                          thesis.get((signal, key), "–")])
+    return markdown_table(header, lines) + "\n"

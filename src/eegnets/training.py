@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import warnings
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import lightning as L
@@ -24,12 +25,15 @@ from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
+from bcirun.checkpoint_io import AtomicCheckpointIO
+from bcirun.files import atomic_write_text
+from bcirun.optim import make_optimizer
+from bcirun.tables import write_csv
 from eegnets.datamodule import EEGDataModule
 from eegnets.decoder import EEGDecoder, inference_time_s
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
-from eegnets.io import AtomicCheckpointIO, atomic_write_text
 from eegnets.metrics import scores_from_confusion
-from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects, write_csv
+from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects
 from eegnets.splits import run_seed
 
 log = logging.getLogger(__name__)
@@ -44,6 +48,11 @@ class ExperimentResult:
     confusion: np.ndarray
     class_names: list[str]
     table: str
+
+    @property
+    def objective(self) -> float:
+        """The run's scalar for ``train.py`` and sweeps: the mean CA over subjects (%)."""
+        return self.summary[-1]["ca"]
 
 
 def quiet_lightning() -> None:
@@ -79,7 +88,8 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
         ch_names=epochs.ch_names, class_names=epochs.class_names, sfreq=epochs.sfreq,
         n_times=dm.n_times, n_components=dm.n_components,
         net=OmegaConf.to_container(cfg.model.net, resolve=True),
-        optimizer=instantiate(cfg.model.optimizer),
+        optimizer=partial(make_optimizer,
+                          **OmegaConf.to_container(cfg.model.optimizer, resolve=True)),
         reject_threshold=cfg.data.reject_threshold,
         class_weights=dm.class_weights() if cfg.data.balance_classes else None,
         paradigm=OmegaConf.to_container(cfg.data.paradigm, resolve=True))

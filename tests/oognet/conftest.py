@@ -1,11 +1,9 @@
-"""Shared fixtures of the grasp tests: one torch thread, a toy grasp dataset writer, the loss
-around one optimiser step, and the scripts under test as modules."""
+"""Shared fixtures of the grasp tests: one torch thread, a toy grasp dataset writer and the
+loss around one optimiser step."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -15,7 +13,6 @@ import torch
 
 from oognet.data.format import DatasetWriter
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 TOY_H, TOY_W = 96, 128
 TOY_COLOURS = {1: (220, 40, 40), 2: (40, 60, 220)}
 
@@ -79,20 +76,3 @@ def losses_around_one_step(loss: Callable[[], torch.Tensor],
 def one_step() -> Callable[..., tuple[torch.Tensor, torch.Tensor]]:
     """:func:`losses_around_one_step`, for the one-step tests of each model."""
     return losses_around_one_step
-
-
-def load_script(name: str):
-    """``scripts/<name>.py`` as a module, loaded once and registered in :data:`sys.modules`
-    (its dataclasses need that)."""
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-@pytest.fixture(scope="session")
-def script_module() -> Callable[[str], object]:
-    """:func:`load_script`, for tests and module-scoped fixtures."""
-    return load_script

@@ -38,7 +38,6 @@ def _samples(n: int = 2) -> list[dict]:
     return out
 
 
-@pytest.mark.unit
 def test_builds_both_profiles():
     small = faster_rcnn(2, "resnet18", pretrained=False, **SMALL)
     assert isinstance(small, FasterRCNN)
@@ -57,8 +56,10 @@ def test_builds_both_profiles():
         faster_rcnn(2, "resnet18", pretrained="yes")
 
 
-@pytest.mark.unit
 def test_training_steps_lower_the_loss_on_a_fixed_batch():
+    """Eight SGD steps (momentum 0.9) on one batch end well under 0.7 of the first loss (0.2 to
+    0.33 of it at torch seeds 0-9). After the first step's drop the loss sits near 0.6 of the
+    first for about three steps while the momentum turns, so fewer steps decide nothing."""
     torch.manual_seed(0)
     model = faster_rcnn(2, "resnet18", pretrained=False, **SMALL)
     batch = _samples(2)
@@ -73,13 +74,12 @@ def test_training_steps_lower_the_loss_on_a_fixed_batch():
         optimizer.step()
         return float(loss.detach())
 
-    losses = [step() for _ in range(4)]
+    losses = [step() for _ in range(8)]
     assert set(detector_losses(model, batch)) == {"loss_classifier", "loss_box_reg",
                                                   "loss_objectness", "loss_rpn_box_reg"}
     assert losses[-1] < 0.7 * losses[0], losses
 
 
-@pytest.mark.unit
 def test_train_detector_and_detect():
     torch.manual_seed(0)
     model = faster_rcnn(2, "resnet18", pretrained=False, **SMALL)
@@ -97,7 +97,6 @@ def test_train_detector_and_detect():
         train_detector(model, _samples(2), 1, 1e-3, 2, 0, optimizer="adam", progress=False)
 
 
-@pytest.mark.unit
 def test_missing_weights_file_names_the_path_and_the_opt_out(tmp_path):
     missing = tmp_path / "resnet18-f37072fd.pth"
     with pytest.raises(FileNotFoundError, match=r"resnet18-f37072fd\.pth.*pretrained=False"):
@@ -106,7 +105,6 @@ def test_missing_weights_file_names_the_path_and_the_opt_out(tmp_path):
         faster_rcnn(2, "resnet18", pretrained=True)
 
 
-@pytest.mark.unit
 def test_local_backbone_weights_are_loaded_and_frozen(tmp_path):
     torch.manual_seed(3)
     state = torchvision.models.resnet18().state_dict()
@@ -133,7 +131,6 @@ def _boxes() -> dict:
             "labels": np.array([3, 5]), "scores": np.array([0.9, 0.6])}
 
 
-@pytest.mark.unit
 def test_each_object_takes_the_nearest_grasp_above_the_threshold():
     grasps = np.array([[12, 10, 8, 4, 0.1],     # 2 px from object 1
                        [50, 21, 8, 4, 0.2],     # 1 px from object 2
@@ -146,7 +143,6 @@ def test_each_object_takes_the_nearest_grasp_above_the_threshold():
     np.testing.assert_array_equal(p.boxes, _boxes()["boxes"])
 
 
-@pytest.mark.unit
 def test_threshold_is_strict_and_grasps_may_be_shared():
     assert GRASP_SCORE_THRESHOLD == 0.25
     grasps = np.array([[10, 10, 8, 4, 0.0], [30, 15, 8, 4, 0.5]])
@@ -155,7 +151,6 @@ def test_threshold_is_strict_and_grasps_may_be_shared():
     np.testing.assert_array_equal(p.grasps, grasps[[1, 1]])
 
 
-@pytest.mark.unit
 def test_objects_without_a_grasp_are_left_out():
     grasps = np.array([[10, 10, 8, 4, 0.0]])
     p = associate(**_boxes(), grasps=grasps, grasp_scores=np.array([0.1]))

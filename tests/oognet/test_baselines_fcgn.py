@@ -52,7 +52,6 @@ def bar_scene(size: int, bars: list[tuple[float, float, float, tuple[float, floa
     return img, g
 
 
-@pytest.mark.unit
 @pytest.mark.parametrize("size", [128, 160])
 def test_output_shapes_resnet18(size: int) -> None:
     model = FCGN("resnet18", pretrained=False)
@@ -72,7 +71,6 @@ def test_output_shapes_resnet18(size: int) -> None:
         assert (grasps[:, 4] >= -math.pi / 2).all() and (grasps[:, 4] < math.pi / 2).all()
 
 
-@pytest.mark.unit
 def test_anchor_angles_and_size() -> None:
     assert torch.allclose(torch.rad2deg(anchor_angles(6)),
                           torch.tensor([-75.0, -45.0, -15.0, 15.0, 45.0, 75.0]), atol=1e-4)
@@ -88,7 +86,6 @@ def test_anchor_angles_and_size() -> None:
     assert anchors[2, 3, 4].tolist() == pytest.approx([56.0, 40.0, 27.0, 27.0, math.pi / 4])
 
 
-@pytest.mark.unit
 def test_encode_decode_round_trip() -> None:
     k = 6
     anchors = oriented_anchors((8, 8), (128, 128), k, 21.6).reshape(-1, 5)
@@ -112,7 +109,6 @@ def test_encode_decode_round_trip() -> None:
     assert torch.isfinite(extreme).all() and (extreme[:, 2:4] > 0).all()  # clipped t_w, t_h
 
 
-@pytest.mark.unit
 def test_matching_cell_and_angle() -> None:
     grasps = torch.tensor([
         [37.0, 21.0, 24.0, 10.0, math.radians(50.0)],   # cell (1, 2), nearest 45° -> a = 4
@@ -132,7 +128,6 @@ def test_matching_cell_and_angle() -> None:
     assert (match_anchors(torch.zeros(0, 5), (8, 8), (128, 128), 6) == -1).all()
 
 
-@pytest.mark.unit
 def test_loss_hard_negatives_by_hand() -> None:
     """One positive: cross-entropy over it and the 16 hardest negatives (max(3·1, 16))."""
     logits = torch.randn(1, 8, 8, 6, 2)
@@ -154,7 +149,6 @@ def test_loss_hard_negatives_by_hand() -> None:
     assert weighted["loss_reg"].item() == pytest.approx(2 * reg.item(), rel=1e-5)
 
 
-@pytest.mark.unit
 def test_loss_without_grasps_is_finite_and_has_no_regression() -> None:
     model = FCGN("resnet18", pretrained=False)
     out = model.loss(torch.rand(2, 3, 128, 128), [torch.zeros(0, 5), torch.zeros(0, 5)])
@@ -165,7 +159,6 @@ def test_loss_without_grasps_is_finite_and_has_no_regression() -> None:
     assert model.reg.weight.grad is not None and model.reg.weight.grad.abs().sum() == 0
 
 
-@pytest.mark.unit
 def test_rotated_nms() -> None:
     grasps = torch.tensor([[10.0, 10, 20, 10, 0.0], [11, 10, 20, 10, 0.05],  # near duplicates
                            [50, 50, 20, 10, 0.0],  # far away
@@ -177,7 +170,6 @@ def test_rotated_nms() -> None:
     assert rotated_nms(torch.zeros(0, 5), torch.zeros(0), 0.5).numel() == 0
 
 
-@pytest.mark.unit
 def test_input_validation() -> None:
     model = FCGN("resnet18", pretrained=False)
     with pytest.raises(ValueError, match=r"\[0, 1\]"):
@@ -192,7 +184,6 @@ def test_input_validation() -> None:
         model.loss(torch.rand(1, 3, 64, 64), [torch.zeros(0, 5)] * 2)
 
 
-@pytest.mark.unit
 def test_weights_loading(tmp_path) -> None:
     missing = tmp_path / "resnet18.pth"
     with pytest.raises(FileNotFoundError, match=r"resnet18\.pth.*pretrained=False"):
@@ -208,7 +199,6 @@ def test_weights_loading(tmp_path) -> None:
     assert torch.equal(model.features[6][0].conv1.weight, reference.layer3[0].conv1.weight)
 
 
-@pytest.mark.unit
 @pytest.mark.parametrize("backbone", ["resnet50", "resnet101"])
 def test_paper_backbones_construct(backbone: str) -> None:
     model = FCGN(backbone, pretrained=False).eval()
@@ -219,7 +209,6 @@ def test_paper_backbones_construct(backbone: str) -> None:
     assert len(scores) > 0 and (grasps[:, 2:4] > 0).all() and torch.isfinite(grasps).all()
 
 
-@pytest.mark.integration
 def test_overfits_two_scenes() -> None:
     """A random-start ResNet-18 FCGN learns two fixed scenes: each image's top prediction passes
     the rectangle metric, and every ground truth is found among its top-G predictions."""

@@ -31,7 +31,6 @@ def _sample(h: int = 24, w: int = 32, grasps: list[list[float]] | None = None) -
             "target": {"grasps": g, "grasp_object": torch.zeros(len(g), dtype=torch.int64)}}
 
 
-@pytest.mark.unit
 def test_output_shapes_and_input_checks():
     model = GRConvNet(in_channels=4, channels=4)
     maps = model(torch.rand(2, 4, 32, 32))
@@ -49,7 +48,6 @@ def test_output_shapes_and_input_checks():
     assert 1.8e6 < sum(p.numel() for p in paper.parameters()) < 2.0e6
 
 
-@pytest.mark.unit
 def test_render_targets_on_a_hand_made_rectangle():
     # Axis-aligned: centre (16, 16), opening 18 px along x, plates 6 px along y.
     t = render_targets(torch.tensor([[16.0, 16.0, 18.0, 6.0, 0.0]]), 32)
@@ -70,7 +68,6 @@ def test_render_targets_on_a_hand_made_rectangle():
     assert t[:, 28, 4].eq(0).all()
 
 
-@pytest.mark.unit
 def test_render_targets_small_overlapping_and_empty():
     # A rectangle smaller than a pixel still marks the pixel holding its centre.
     t = render_targets(torch.tensor([[5.3, 7.8, 1.0, 0.5, 0.4]]), 16)
@@ -82,7 +79,6 @@ def test_render_targets_small_overlapping_and_empty():
     assert render_targets(torch.zeros((0, 5)), 8).eq(0).all()
 
 
-@pytest.mark.unit
 def test_loss_pixel_mean_and_balanced_on_hand_values():
     targets = torch.zeros(1, 4, 4, 4)
     targets[0, :, 1, 1] = torch.tensor([1.0, -1.0, 0.0, 0.5])   # one valid pixel of 16
@@ -106,7 +102,6 @@ def test_loss_pixel_mean_and_balanced_on_hand_values():
             assert float(value) == pytest.approx(float(expected[name]))
 
 
-@pytest.mark.unit
 def test_decode_recovers_known_rectangles_from_perfect_maps():
     size, plate = 64, 5.0
     gt = torch.tensor([[20.0, 18.0, 21.0, plate, 0.4],
@@ -126,7 +121,6 @@ def test_decode_recovers_known_rectangles_from_perfect_maps():
     assert empty.shape == (0, 5) and empty_scores.shape == (0,)
 
 
-@pytest.mark.unit
 def test_build_input_letterboxes_each_modality():
     s = _sample(h=24, w=32)
     for modality, channels in (("rgb", 3), ("rgd", 3), ("rgbd", 4)):
@@ -158,14 +152,12 @@ class _FixedModel(nn.Module):
         return [(g, torch.tensor([0.9])) for _ in images]
 
 
-@pytest.mark.unit
 def test_predict_grasps_returns_stored_image_pixels():
     (grasps, scores), = predict_grasps(_FixedModel(), [_sample(h=24, w=32)], "rgb", 16)
     assert grasps.tolist() == [[16.0, 8.0, 4.0, 2.0, pytest.approx(0.3)]]
     assert scores.tolist() == [pytest.approx(0.9)]
 
 
-@pytest.mark.unit
 def test_training_loop_is_seeded_and_works_for_any_grasp_model():
     data = [_sample(h=32, w=32, grasps=[[10.0 + i, 12.0, 12.0, 4.0, 0.2 * i]]) for i in range(3)]
 
@@ -186,7 +178,6 @@ def test_training_loop_is_seeded_and_works_for_any_grasp_model():
         train_grasp_model(object(), data, "rgb", 16, 1, 1e-3, 1, 0, progress=False)
 
 
-@pytest.mark.integration
 def test_tiny_grconvnet_overfits_one_scene():
     torch.manual_seed(0)
     size = 64

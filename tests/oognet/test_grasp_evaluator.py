@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
@@ -39,7 +40,8 @@ def test_eval_command_prints_the_table(tmp_path):
     (tmp_path / "p.json").write_text(json.dumps(preds))
     out = subprocess.run([sys.executable, str(SCRIPT), "--dataset", str(root), "--predictions",
                           str(tmp_path / "p.json"), "--split", "all", "--figure",
-                          str(tmp_path / "f.png")], capture_output=True, text=True, check=True)
+                          str(tmp_path / "f.png"), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, check=True)
     lines = out.stdout.splitlines()
     # cup: 2/2 -> AP 100; pen: scores tie, image order: wrong (FP) then right (TP) ->
     # precision 0, 1/2 at recall 0, 1/2 -> AP 1/4; mAPg = (100 + 25) / 2 = 62.5
@@ -53,6 +55,13 @@ def test_eval_command_prints_the_table(tmp_path):
     assert ("orientation error of the 3 top-1 grasps that overlap a rectangle: median 0.0°"
             in out.stdout)
     assert (tmp_path / "f.png").stat().st_size > 5_000
+    with (tmp_path / "out" / "eval_grasps.csv").open() as f:  # the same numbers, written
+        written = {r["class"]: r for r in csv.DictReader(f)}
+    assert (written["cup"]["apg_pct"], written["pen"]["apg_pct"]) == ("100.0", "25.0")
+    assert (written["all"]["apg_pct"], written["all"]["top1_grasp_pct"]) == ("62.5", "75.0")
+    assert "| pen | 2 | 25.0 |" in (tmp_path / "out" / "eval_grasps.md").read_text()
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["seed"] == 0 and record["arguments"]["split"] == "all"
 
 
 def test_bad_prediction_entry_is_named(tmp_path):

@@ -29,7 +29,7 @@ from oognet.model.grasp_probe import (
 from oognet.model.loss import GRASP_LOSS_PARTS, grasp_loss, grasp_loss_parts
 
 H, W = 96, 144  # resized by exactly 2/3 to the 64 px input: angles keep their values
-STEPS = 40  # of Adam on the grasp term, in the learning test
+STEPS, LR = 40, 1e-3  # Adam on the grasp term, in the learning test
 THETA = {1: 0.0, 2: 1.4}  # radians per class; the circular mean of the two is 0.7 (40° off each)
 
 
@@ -62,8 +62,8 @@ def scenes() -> list[dict]:
 
 
 def small_model(**kwargs: object):
-    return oognet(2, backbone="resnet18", pretrained=False, min_size=64, max_size=96,
-                  rois_per_image=32, rpn_post_nms_top_n=(100, 50), **kwargs)
+    options = {"rois_per_image": 32, "rpn_post_nms_top_n": (100, 50), **kwargs}
+    return oognet(2, backbone="resnet18", pretrained=False, min_size=64, max_size=96, **options)
 
 
 def fitted_model_and_frames():
@@ -187,17 +187,27 @@ def test_ambiguous_targets_flag_a_turned_rectangle_almost_as_near_the_centre():
     assert math.isnan(shares[1]) and math.isnan(shares[3])
 
 
-@pytest.mark.integration
 def test_a_trained_grasp_branch_beats_the_mean_predictors_on_its_scenes():
-    """Fitted to the four scenes, OOGNet's grasps on their true boxes cost less than the
-    training mean's and every object is scored once per predictor."""
-    model = small_model()
+    """Fitted to the four scenes by the model's own grasp loss, OOGNet's grasps on their true
+    boxes cost under a quarter of the training mean's (whose cost is all orientation, 40° off),
+    where the untrained branch, its codes near 0 (the mean), costs about as much; every object
+    is scored once per predictor.
+
+    Only the grasp branch learns, and it is fitted as the probe evaluates it: batch norm frozen
+    and dropout off (with batch statistics over 4 images or a few ROIs and dropout on 4 ROIs, 40
+    steps are chaotic: a 1e-6 change of the weights or another thread count can carry the result
+    past the mean's), and the RPN keeps one proposal, so the foreground ROIs it is fitted on are
+    the true boxes the probe scores. At torch seeds 0-9, with and without such a change of
+    the weights, and on 1 or 2 threads, it ends under 1% of the training mean's cost."""
+    model = small_model(norm="frozen_bn", rpn_post_nms_top_n=(1, 50))
     data = scenes()
     model.set_target_stats(fit_target_stats([s["target"] for s in data],
                                             model.roi_heads.grasp_coder))
-    before = probe_rows(probe_true_boxes(model, data, data, 2))
+    untrained = probe_rows(probe_true_boxes(model, data, data, 2))[0]["loss_nearest"]
     model.train()
-    optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
+    model.requires_grad_(False)
+    branch = model.roi_heads.grasp_head.requires_grad_(True).eval()  # dropout off
+    optimiser = torch.optim.Adam(branch.parameters(), lr=LR)
     rgb, depth = [s["rgb"] for s in data], [s["depth3"] for s in data]
     for _ in range(STEPS):
         loss = model(rgb, depth, [s["target"] for s in data])["loss_grasp"]
@@ -207,6 +217,7 @@ def test_a_trained_grasp_branch_beats_the_mean_predictors_on_its_scenes():
     rows = {r["predictor"]: r for r in probe_rows(probe_true_boxes(model, data, data, 2))}
     assert list(rows) == list(PREDICTORS) and not model.training
     assert all(r["objects"] == 4 for r in rows.values())
-    assert rows["OOGNet"]["loss_nearest"] < 0.5 * rows["training mean"]["loss_nearest"]
-    assert rows["OOGNet"]["loss_nearest"] < 0.5 * before[0]["loss_nearest"]
-    assert rows["class mean"]["correct_pct"] == 100.0  # as the test above
+    mean = rows["training mean"]["loss_nearest"]
+    assert untrained > 0.75 * mean  # the bar below is out of an untrained branch's reach
+    assert rows["OOGNet"]["loss_nearest"] < 0.25 * mean
+    assert rows["OOGNet"]["correct_pct"] == 100.0 == rows["class mean"]["correct_pct"]

@@ -1,46 +1,59 @@
-"""scripts/grasps_on_true_boxes.py on a ``scripts/table_4_4.py --tiny`` run of a toy dataset:
-every predictor scores every test object once, OOGNet's rows carry the grasp loss and
-GR-ConvNet's do not, the outputs are written, and bad paths are named."""
+"""The true-box probe of a Table 4.4 run (:mod:`oognet.evaluation.true_boxes`,
+``scripts/grasps_on_true_boxes.py``) on a tiny-profile run of a toy dataset: every predictor
+scores every test object once, OOGNet's rows carry the grasp loss and GR-ConvNet's do not, the
+outputs are written, and bad paths are named."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from oognet.data.dataset import GraspDataset
+from oognet.evaluation.table_4_4 import table_4_4
+from oognet.evaluation.table_4_4_setup import Options
+from oognet.evaluation.true_boxes import ambiguity_correlations, probe_run
+from oognet.evaluation.true_boxes_report import per_class_markdown
 from oognet.model.grasp_probe import OUTCOMES, PREDICTORS, ambiguous_target_shares
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "grasps_on_true_boxes.py"
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory, boxes_dataset, script_module) -> tuple[Path, Path, Path]:
-    """A Table 4.4 ``--tiny`` run with OOGNet and Faster R-CNN + GR-ConvNet: (run, ckpt, root)."""
+def tiny_run(tmp_path_factory, boxes_dataset) -> tuple[Path, Path, Path]:
+    """A Table 4.4 tiny run with OOGNet and Faster R-CNN + GR-ConvNet: (run, ckpt, root)."""
     tmp = tmp_path_factory.mktemp("true_boxes")
     root = boxes_dataset(tmp / "boxes", n_images=6)
     run, ckpt = tmp / "run", tmp / "ckpt"
-    script_module("table_4_4").main(["--tiny", "--root", str(root), "--checkpoint-dir", str(ckpt),
-                               "--no-progress", "--num-threads", "1", "--device", "cpu",
-                               "--rows", "grconvnet_rgbd", "oognet", "--out", str(run)])
+    table_4_4(Options(data_dir=tmp / "data", out=run, tiny=True, root=root, checkpoint_dir=ckpt,
+                      no_progress=True, num_threads=1, device="cpu",
+                      rows=["grconvnet_rgbd", "oognet"])).write()
     return run, ckpt, root
 
 
 @pytest.mark.slow
-def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_module):
+def test_every_predictor_scores_every_test_object(tiny_run):
     run, _, root = tiny_run
-    rows = script_module("grasps_on_true_boxes").main(["--run", str(run), "--num-threads", "1"])
+    printed = subprocess.run([sys.executable, str(SCRIPT), "--run", str(run), "--num-threads",
+                              "1"], capture_output=True, text=True, check=True).stdout
     out = run / "true_boxes"
+    with (out / "grasps_on_true_boxes.csv").open() as f:
+        rows = [{k: v if k == "predictor" else float(v) for k, v in r.items()}
+                for r in csv.DictReader(f)]
     settings = json.loads((run / "settings.json").read_text())
     test = GraspDataset(root, settings["test_ids"])
     n_objects = sum(len(set(test[i]["target"]["grasp_object"].tolist()))
                     for i in range(len(test)))
     names = [r["predictor"] for r in rows]
     assert names[:3] == list(PREDICTORS) and names[3].startswith("Faster R-CNN + GR-ConvNet")
-    with (out / "grasps_on_true_boxes.csv").open() as f:
-        written = list(csv.DictReader(f))
-    assert [r["predictor"] for r in written] == names
+    for written, computed in zip(rows, probe_run(run).rows, strict=True):  # the package's
+        assert written.pop("predictor") == computed.pop("predictor")
+        assert written == pytest.approx(computed, nan_ok=True)
     for r in rows:
         assert r["objects"] == n_objects > 0
         shares = sum(r[f"{o.replace(' ', '_')}_pct"] for o in OUTCOMES)
@@ -50,12 +63,13 @@ def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_modul
         assert r["loss_nearest"] == pytest.approx(parts) and r["no_grasp_pct"] == 0.0
         assert r["loss_best"] <= r["loss_nearest"] + 1e-9
     assert math.isnan(rows[3]["loss_nearest"]) and math.isnan(rows[3]["loss_best"])
-    record = json.loads((out / "settings.json").read_text())
+    record = json.loads((out / "run.json").read_text())
     assert record["source_run"]["test_ids"] == settings["test_ids"]
-    assert record["oognet_checkpoint"].endswith("oognet.pt") and record["code"]
+    assert record["oognet_checkpoint"].endswith("oognet.pt") and record["code_version"]
+    assert record["arguments"]["run"] == str(run)
     assert "| predictor | objects | correct % |" in (out / "grasps_on_true_boxes.md").read_text()
-    printed = capsys.readouterr().out
-    assert "Grasps on the true boxes of" in printed and "per class" in printed
+    assert (out / "grasps_on_true_boxes.md").read_text() in printed
+    assert (out / "grasps_on_true_boxes_per_class.md").read_text() in printed
     with (out / "grasps_on_true_boxes_per_class.csv").open() as f:
         per_class = list(csv.DictReader(f))
     for name, r in zip(names, rows, strict=True):  # each object counted in its one class
@@ -76,29 +90,27 @@ def test_every_predictor_scores_every_test_object(tiny_run, capsys, script_modul
 
 
 @pytest.mark.slow
-def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path, script_module):
+def test_missing_run_and_checkpoints_are_named(tiny_run, tmp_path):
     run, _, root = tiny_run
-    script = script_module("grasps_on_true_boxes")
     with pytest.raises(FileNotFoundError, match="settings.json not found"):
-        script.main(["--run", str(tmp_path)])
+        probe_run(tmp_path)
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(FileNotFoundError, match="no OOGNet checkpoint in"):
-        script.main(["--run", str(run), "--checkpoint-dir", str(empty)])
+        probe_run(run, checkpoint_dir=empty)
     with pytest.raises(FileNotFoundError, match="name it with --root"):
-        script.main(["--run", str(run), "--root", str(tmp_path / "nowhere")])
+        probe_run(run, root=tmp_path / "nowhere")
 
 
-def test_ambiguity_correlation_ranks_the_classes_by_their_lead(script_module):
+def test_ambiguity_correlation_ranks_the_classes_by_their_lead():
     """Leads over the class mean of 30, 10 and -10 points in classes of 0, 50 and 100 %
     ambiguous targets: rank correlation -1; a class without training objects (NaN) is left
     out, and two classes are too few."""
-    script = script_module("grasps_on_true_boxes")
     rows = [{"class": c, "predictor": p, "objects": 10, "correct_pct": v,
              "ambiguous_targets_pct": a}
             for c, a, mean, model in [("a", 0.0, 40.0, 70.0), ("b", 50.0, 50.0, 60.0),
                                       ("c", 100.0, 80.0, 70.0), ("d", math.nan, 0.0, 100.0)]
             for p, v in (("class mean", mean), ("OOGNet", model))]
-    assert script.ambiguity_correlations(rows) == {"OOGNet": pytest.approx(-1.0)}
-    assert math.isnan(script.ambiguity_correlations(rows[:4])["OOGNet"])
-    assert "OOGNet -1.00" in script.per_class_markdown(rows)
+    assert ambiguity_correlations(rows) == {"OOGNet": pytest.approx(-1.0)}
+    assert math.isnan(ambiguity_correlations(rows[:4])["OOGNet"])
+    assert "OOGNet -1.00" in per_class_markdown(rows)

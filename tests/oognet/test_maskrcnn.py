@@ -20,26 +20,22 @@ import torch
 from torchvision.models import resnet18
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
-from eegnets.config import compose_run_config
+from bcirun.config import compose_run_config
 from oognet.data.dataset import GraspDataset
 from oognet.data.format import DatasetWriter
-from oognet.maskrcnn import (
-    CLASS_SPECIFIC,
+from oognet.detection import (
     DetectedObject,
-    Instances,
-    MaskRCNNModule,
-    centroid_error,
-    coco_instance_map,
-    ground_truth_instances,
     load_maskrcnn,
     load_object_detector,
     maskrcnn,
     object_centroids,
-    run_maskrcnn_experiment,
     save_maskrcnn,
-    split_batch,
 )
+from oognet.detection.instances import Instances, ground_truth_instances
+from oognet.detection.metrics import centroid_error, coco_instance_map
+from oognet.detection.model import CLASS_SPECIFIC
 from oognet.metrics.mapg import GroundTruth, Predictions, coco_detection_map
+from oognet.training.maskrcnn import MaskRCNNModule, run_maskrcnn_experiment, split_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 H, W = 64, 80
@@ -82,7 +78,6 @@ def small_model(**kwargs: object) -> torch.nn.Module:
                     **{**SMALL, **kwargs})
 
 
-@pytest.mark.unit
 def test_centroids_of_hand_made_masks_are_exact():
     masks = np.zeros((3, 6, 8), bool)
     masks[0, 2:5, 3:6] = True                  # 3 x 3 square centred on (x, y) = (4, 3)
@@ -98,7 +93,6 @@ def test_centroids_of_hand_made_masks_are_exact():
         object_centroids(masks.astype(np.float32))
 
 
-@pytest.mark.unit
 def test_resnet50_model_has_torchvisions_layout_and_loads_coco_weights(tmp_path):
     coco = maskrcnn_resnet50_fpn(weights=None, weights_backbone=None, num_classes=91)
     path = tmp_path / "maskrcnn_coco.pth"
@@ -119,7 +113,6 @@ def test_resnet50_model_has_torchvisions_layout_and_loads_coco_weights(tmp_path)
         maskrcnn(2, backbone="resnet50", weights="coco", weights_path=path)
 
 
-@pytest.mark.unit
 def test_imagenet_backbone_weights_go_into_the_resnet(tmp_path):
     net = resnet18(weights=None)
     path = tmp_path / "resnet18.pth"
@@ -131,7 +124,6 @@ def test_imagenet_backbone_weights_go_into_the_resnet(tmp_path):
     assert all(p.requires_grad for p in random.parameters())
 
 
-@pytest.mark.unit
 def test_missing_or_wrong_weights_fail_clearly(tmp_path, toy_root):
     missing = tmp_path / "none.pth"
     with pytest.raises(FileNotFoundError, match="not found") as err:
@@ -152,12 +144,12 @@ def test_missing_or_wrong_weights_fail_clearly(tmp_path, toy_root):
         run_maskrcnn_experiment(cfg, tmp_path / "run")
 
 
-@pytest.mark.unit
 def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root, one_step):
     dataset = GraspDataset(toy_root)
     images, targets = split_batch([dataset[0], dataset[1]])
     model = small_model()
-    module = MaskRCNNModule(model, lr=2e-3)
+    module = MaskRCNNModule(model, {"name": "sgd", "lr": 2e-3, "momentum": 0.9,
+                                    "weight_decay": 1e-4, "lr_step_iters": 10_000})
     optimizer = module.configure_optimizers()["optimizer"]
     model.train()
 
@@ -172,7 +164,6 @@ def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root, one_step):
     assert torch.isfinite(before) and after < before, (before.item(), after.item())
 
 
-@pytest.mark.unit
 def test_metrics_on_perfect_and_shifted_predictions(toy_root):
     dataset = GraspDataset(toy_root)
     gts = [ground_truth_instances(dataset[i]) for i in range(len(dataset))]
@@ -198,7 +189,6 @@ def test_metrics_on_perfect_and_shifted_predictions(toy_root):
     assert centroid_error(gts, empty)[1] == 0.0
 
 
-@pytest.mark.unit
 def test_detector_file_round_trip_fields_and_errors(tmp_path, monkeypatch):
     model = small_model().eval()
     path = save_maskrcnn(model, tmp_path / "m" / "maskrcnn.pt", run_config={"seed": 0})
@@ -241,7 +231,6 @@ def test_detector_file_round_trip_fields_and_errors(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.integration
 def test_train_py_maskrcnn_cpu_writes_every_output(toy_root, tmp_path):
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
@@ -256,7 +245,8 @@ def test_train_py_maskrcnn_cpu_writes_every_output(toy_root, tmp_path):
                  "checkpoints/best.ckpt"):
         assert (out / name).is_file(), name
     assert "| mask mAP (%) |" in proc.stdout and "4.7.4" in proc.stdout
-    assert "task: maskrcnn" in (out / "config_resolved.yaml").read_text()
+    assert "runner: oognet.training.maskrcnn.run_maskrcnn_experiment" in (
+        out / "config_resolved.yaml").read_text()
     with (out / "metrics.csv").open() as f:
         (row,) = list(csv.DictReader(f))
     assert row["experiment"] == "maskrcnn_cpu" and row["n_train"] == "2"

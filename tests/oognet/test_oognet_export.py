@@ -34,8 +34,6 @@ from oognet.model.export import (
     read_checkpoint,
 )
 
-pytestmark = pytest.mark.unit
-
 H, W = 60, 80
 NAMES = ["mug", "duck"]
 # Few proposals at test time: the grasp branch runs a ResNet deep end per detection.
@@ -93,7 +91,9 @@ def test_program_reproduces_the_eager_model(model, files):
         assert a.keys() == b.keys() == {"boxes", "labels", "scores", "grasps"}
         for key in a:
             torch.testing.assert_close(b[key], a[key], atol=1e-5, rtol=1e-5)
-    assert not any(p.name.endswith(".tmp") for p in files["program"].parent.iterdir())
+    # the two atomic writes left their final files only, no temporary sibling
+    assert sorted(p.name for p in files["program"].parent.iterdir()) == ["oognet.pt",
+                                                                         "oognet.ts"]
 
 
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:FutureWarning")

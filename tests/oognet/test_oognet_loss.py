@@ -34,8 +34,6 @@ from oognet.model.targets import (
     wrap_angle,
 )
 
-pytestmark = pytest.mark.unit
-
 
 def test_smooth_l1_matches_eq_4_10():
     x = torch.tensor([-2.0, -0.5, 0.0, 1.0, 3.0])

@@ -19,7 +19,8 @@ from oognet.metrics.mapg import mapg
 from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
 from oognet.model.backbone import TwoStreamBackbone
 from oognet.model.rpn import fit_anchor_sizes, input_scale
-from oognet.training import ground_truth_of, optimizer_and_schedule, predictions_of
+from oognet.optim import optimizer_and_schedule
+from oognet.training.grasp import ground_truth_of, predictions_of
 
 SIZE = 64
 SMALL = {"min_size": SIZE, "max_size": SIZE, "rois_per_image": 32, "rpn_post_nms_top_n": (100, 50)}

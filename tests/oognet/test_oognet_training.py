@@ -15,15 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from hydra.utils import instantiate
+from hydra.utils import get_method, instantiate
+from omegaconf import OmegaConf
 
-from eegnets.config import CONFIGS, compose_run_config
+from bcirun.config import compose_run_config, find_configs
+from oognet.data.datamodule import GraspTrainingData, build_datamodule
 from oognet.model import OOGNet, load_oognet
 from oognet.model.heads import CellGraspHead, RoIBoxHead, RoIResNetHead
-from oognet.training import (
-    GraspTrainingData,
+from oognet.training.grasp import (
     OOGNetModule,
-    build_datamodule,
     build_model,
     resolve_anchor_sizes,
     rpn_losses,
@@ -32,10 +32,11 @@ from oognet.training import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = find_configs()
 GRASP_EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("oognet*.yaml"))
 # A small, fast run of the CPU profile on the toy data (64 px input, narrow RPN sampling).
-TOY = ["+model.profile.min_size=64", "+model.profile.max_size=96",
-       "++model.profile.rois_per_image=32", "data.batch_size=4",
+TOY = ["model.profile.min_size=64", "model.profile.max_size=96",
+       "model.profile.rois_per_image=32", "data.batch_size=4",
        "data.val_fraction=0.25", "data.num_workers=0", "logger=csv"]
 
 
@@ -51,6 +52,11 @@ def _toy_cfg(output_dir: Path, toy_root: Path, *overrides: str):
                                *overrides], output_dir)
 
 
+def _optimizer(cfg) -> dict:
+    """The run's ``model.optimizer`` node as the modules take it."""
+    return OmegaConf.to_container(cfg.model.optimizer, resolve=True)
+
+
 def test_grasp_experiments_exist():
     assert {"oognet", "oognet_cpu"} <= set(GRASP_EXPERIMENTS)
 
@@ -60,8 +66,7 @@ def test_grasp_experiment_composes_and_instantiates(experiment, toy_root, tmp_pa
     # The full configuration without its weights file: the explicit random-start opt-out.
     cfg = compose_run_config([f"experiment={experiment}", f"data.root={toy_root}",
                               "model.pretrained=false"], tmp_path)
-    assert cfg.task == "grasp" and cfg.reference.mapg == 80.4
-    assert cfg.model.optimizer.name in ("sgd", "adamw") and cfg.model.optimizer.lr > 0
+    assert get_method(cfg.runner) is run_grasp_experiment
     data = build_datamodule(cfg.data, cfg.seed)
     data.setup("fit")
     assert isinstance(data, GraspTrainingData)
@@ -70,23 +75,37 @@ def test_grasp_experiment_composes_and_instantiates(experiment, toy_root, tmp_pa
     model = build_model(cfg.model, data.class_names(), data.train_set)
     assert isinstance(model, OOGNet) and model.config["class_names"] == ["red_box", "blue_box"]
     assert model.config["backbone"] == cfg.model.backbone
+    conf = OOGNetModule(model, "end_to_end", _optimizer(cfg)).configure_optimizers()
+    assert conf["optimizer"].param_groups[0]["params"]  # the configured optimiser is usable
     trainer = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
     assert trainer.max_epochs == cfg.trainer.max_epochs
 
 
-def test_thesis_configuration_is_resnet101_batch16_30_epochs(compose_train):
-    cfg = compose_train(["experiment=oognet"])
-    assert cfg.model.backbone == "resnet101" and cfg.model.pretrained is True
-    assert cfg.model.optimizer.lr == 1e-4 and cfg.data.batch_size == 16
-    assert cfg.model.epochs.end_to_end == 30 and cfg.data.augment is not None
+def test_thesis_configuration_builds_the_4_4_network_and_trains_with_the_4_6_3_recipe(
+        toy_root, tmp_path):
+    """``experiment=oognet`` gives the network of 4.4.1 (a 224 px image -> the 28×28×1024
+    merged map) and the schedule of 4.6.3 (SGD, momentum 0.9, 1e-4 divided by 10 after
+    10,000 iterations)."""
+    cfg = compose_run_config(["experiment=oognet", f"data.root={toy_root}",
+                              "model.pretrained=false"], tmp_path)
+    model = build_model(cfg.model, ["red_box", "blue_box"]).eval()
+    batch, _ = model.transform([torch.zeros(6, 224, 224)])
+    with torch.no_grad():
+        assert model.backbone(batch.tensors)["0"].shape == (1, 1024, 28, 28)
+    conf = OOGNetModule(model, "end_to_end", _optimizer(cfg)).configure_optimizers()
+    opt, sched = conf["optimizer"], conf["lr_scheduler"]["scheduler"]
+    assert isinstance(opt, torch.optim.SGD) and opt.param_groups[0]["momentum"] == 0.9
+    rates = [opt.defaults["lr"] * sched.lr_lambdas[0](i) for i in (0, 9_999, 10_000, 20_000)]
+    np.testing.assert_allclose(rates, [1e-4, 1e-4, 1e-5, 1e-6], rtol=1e-9)
 
 
 def test_leading_cpu_variant_is_oognet_cpu_with_its_three_table_4_4_overrides(compose_train):
-    """``experiment=oognet_cpu_deep_head_stride4_cells`` is the run of the README's Table 4.4
-    summary that led the baseline: ``oognet_cpu`` with exactly those three overrides."""
+    """``experiment=oognet_cpu_deep_head_stride4_cells`` is the run of the Table 4.4 summary
+    (docs/results/table_4_4.md) that led the baseline: ``oognet_cpu`` with exactly those
+    three overrides."""
     named = compose_train(["experiment=oognet_cpu_deep_head_stride4_cells"])
     by_hand = compose_train(["experiment=oognet_cpu", "model.box_head=resnet",
-                             "+model.profile.stream_stride=4", "model.grasp_output=cells"])
+                             "model.profile.stream_stride=4", "model.grasp_output=cells"])
     assert named.model == by_hand.model and named.data == by_hand.data
     assert named.trainer == by_hand.trainer and named.seed == by_hand.seed
     assert named.experiment_name == "oognet_cpu_deep_head_stride4_cells"
@@ -112,14 +131,14 @@ def test_rpn_stage_freezes_and_skips_the_roi_heads(toy_root, tmp_path):
     data.setup("fit")
     model = build_model(cfg.model, data.class_names(), data.train_set)
     batch = [data.train_set[i] for i in range(2)]
-    OOGNetModule(model, "rpn")
+    OOGNetModule(model, "rpn", _optimizer(cfg))
     assert not any(p.requires_grad for p in model.roi_heads.parameters())
     rgb, depth, targets = split_batch(batch)
     assert set(rpn_losses(model, rgb, depth, targets)) == {"loss_objectness", "loss_rpn_box_reg"}
-    OOGNetModule(model, "end_to_end")
+    OOGNetModule(model, "end_to_end", _optimizer(cfg))
     assert all(p.requires_grad for p in model.roi_heads.parameters())
     with pytest.raises(ValueError, match="stage"):
-        OOGNetModule(model, "rois")
+        OOGNetModule(model, "rois", _optimizer(cfg))
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -175,7 +194,8 @@ def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path, boxes_da
     assert (result.row["n_train"], result.row["n_val"], result.row["n_test"]) == (12, 4, 4)
     ckpt = torch.load(out / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=False)
     assert ckpt["hyper_parameters"]["run_config"]["experiment_name"] == "oognet_cpu"
-    assert ckpt["hyper_parameters"]["lr"] == cfg.model.optimizer.lr
+    assert ckpt["hyper_parameters"]["optimizer"] == _optimizer(cfg)
+    assert ckpt["hyper_parameters"]["stage"] == "end_to_end"
     model = load_oognet(out / "oognet.pt")   # the exported best model, with its stats
     torch.testing.assert_close(model.roi_heads.grasp_std,
                                result_model_stats(ckpt, "roi_heads.grasp_std"))
@@ -183,8 +203,10 @@ def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path, boxes_da
 
 def test_anchor_sizes_come_from_the_profile_the_training_boxes_or_the_config(toy_root,
                                                                             tmp_path):
-    assert _toy_cfg(tmp_path, toy_root).model.anchor_sizes == "profile"
-    assert resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root).model, None) == (16.0, 32.0, 64.0)
+    profile = _toy_cfg(tmp_path, toy_root, "model.profile.anchor_sizes=[12,24,48]").model
+    assert resolve_anchor_sizes(profile, None) == (12.0, 24.0, 48.0)
+    assert build_model(profile, ["red_box", "blue_box"]).rpn.anchor_generator.sizes == (
+        (12.0, 24.0, 48.0),)
     cfg = _toy_cfg(tmp_path, toy_root, "model.anchor_sizes=fit")
     data = build_datamodule(cfg.data, cfg.seed)
     data.setup("fit")
@@ -207,9 +229,6 @@ def test_anchor_sizes_come_from_the_profile_the_training_boxes_or_the_config(toy
         with pytest.raises(ValueError, match="model.anchor_sizes must be"):
             resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root, f"model.anchor_sizes={bad}").model,
                                  None)
-    with pytest.raises(ValueError, match="not model.profile.anchor_sizes"):
-        resolve_anchor_sizes(_toy_cfg(tmp_path, toy_root,
-                                      "+model.profile.anchor_sizes=[8,16,32]").model, None)
 
 
 def result_model_stats(ckpt: dict, name: str) -> torch.Tensor:
@@ -223,8 +242,8 @@ def test_schedule_warms_up_then_divides_by_ten(name, toy_root, tmp_path):
     ``lr_step_iters`` steps; the optimiser is the one named."""
     cfg = _toy_cfg(tmp_path, toy_root)
     model = build_model(cfg.model, ["red_box", "blue_box"])
-    module = OOGNetModule(model, "rpn", lr=0.1, optimizer=name, warmup_iters=3,
-                          lr_step_iters=5, lr_gamma=0.1)
+    module = OOGNetModule(model, "rpn", {"name": name, "lr": 0.1, "warmup_iters": 3,
+                                         "lr_step_iters": 5, "lr_gamma": 0.1})
     conf = module.configure_optimizers()
     opt, sched = conf["optimizer"], conf["lr_scheduler"]["scheduler"]
     assert type(opt).__name__ == {"sgd": "SGD", "adamw": "AdamW"}[name]
@@ -240,7 +259,9 @@ def test_schedule_warms_up_then_divides_by_ten(name, toy_root, tmp_path):
 def test_unknown_optimizer_is_named(toy_root, tmp_path):
     model = build_model(_toy_cfg(tmp_path, toy_root).model, ["red_box", "blue_box"])
     with pytest.raises(ValueError, match="model.optimizer.name"):
-        OOGNetModule(model, "rpn", optimizer="lbfgs")
+        OOGNetModule(model, "rpn", {"name": "lbfgs", "lr": 0.1})
+    with pytest.raises(TypeError, match="lr_step"):
+        OOGNetModule(model, "rpn", {"name": "sgd", "lr": 0.1, "lr_step": 5})
 
 
 def test_loss_weights_and_box_head_come_from_the_model_config(toy_root, tmp_path):

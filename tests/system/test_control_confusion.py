@@ -6,8 +6,6 @@ import pytest
 from system.control.decoders import DecoderModel, load_confusion, mi_default, p300_default
 from system.control.simulation import MI_CLASSES, Decoders, TaskConfig, mi_release_decoder
 
-pytestmark = pytest.mark.unit
-
 # as ``python train.py`` writes it for MI: true class, predicted classes, rejected ("no MI")
 MI_CSV = """true,left,right,feet,rejected
 left,70,10,5,15

@@ -24,9 +24,6 @@ def _decoder(tpr: float, fpr: float, latency_s: float = 0.0) -> DecoderModel:
 PERFECT = Decoders(
     ssvep=_decoder(1, 0), mi=_decoder(1, 0), p300=_decoder(1, 0, 0.36), errp=_decoder(1, 0, 0.3)
 )
-
-
-@pytest.mark.unit
 def test_wrong_class_probability_from_table_2_5():
     # per window: attended class tpr, each other class min((K - 1) fpr, 1 - tpr) / (K - 1),
     # "no decision" the rest
@@ -36,18 +33,12 @@ def test_wrong_class_probability_from_table_2_5():
     np.testing.assert_allclose(capped[2], [0.5, 0.5, 0.0, 0.0])
     with pytest.raises(ValueError, match="n_classes"):
         mi_default().class_probabilities(1)
-
-
-@pytest.mark.unit
 def test_wrong_class_probability_from_measured_metrics(tmp_path):
     path = tmp_path / "metrics.csv"
     path.write_text("subject,tpr,fpr\n1,0.7,0.1\n2,0.9,0.1\n")
     d = load_measured(path, mi_default())
     np.testing.assert_allclose(d.class_probabilities(2)[0], [0.8, 0.1, 0.1])
     np.testing.assert_allclose(d.class_probabilities(3)[0], [0.8, 0.1, 0.1, 0.0])
-
-
-@pytest.mark.unit
 def test_decide_frequencies_and_timing():
     rng = np.random.default_rng(0)
     mi = mi_default()
@@ -59,18 +50,12 @@ def test_decide_frequencies_and_timing():
     assert delays.mean() == pytest.approx((1.0 + 0.422) / p_decide, rel=0.02)
     assert _decoder(1, 0).decide(rng, 3, attended=2) == (1.0, 2)
     assert _decoder(0, 0).decide(rng, 3) == (float("inf"), -1)
-
-
-@pytest.mark.unit
 def test_select_link_perfect_and_always_wrong():
     cfg = TaskConfig(max_time_s=20.0)
     rng = np.random.default_rng(1)
     assert select_link(_decoder(1, 0), cfg, rng, attended=1) == (1.0, 0)
     elapsed, wrong = select_link(_decoder(0, 0.5), cfg, rng)  # every decision a wrong link
     assert elapsed > cfg.max_time_s and wrong >= 10  # each costs >= 1 s window + reaction
-
-
-@pytest.mark.integration
 def test_perfect_ssvep_never_picks_a_wrong_link_and_always_wrong_never_moves():
     cfg = TaskConfig(max_time_s=20.0)
     s, trials = run_monte_carlo("proposed", SchemeParams(3, 2.0, 0.5), 5, 0, PERFECT, cfg)
@@ -79,9 +64,6 @@ def test_perfect_ssvep_never_picks_a_wrong_link_and_always_wrong_never_moves():
     s, trials = run_monte_carlo("proposed", SchemeParams(3, 2.0, 0.5), 3, 0, wrong_ssvep, cfg)
     assert s.wrong_link_pct == 100 and s.sr_pct == 0
     assert all(np.all(ep.position_rad == 0) for tr in trials for ep in tr)
-
-
-@pytest.mark.integration
 def test_wrong_mi_direction_moves_away_then_p300_reverses_it():
     cfg = TaskConfig(hold_s=1.0)
     rng = np.random.default_rng(2)
@@ -97,9 +79,6 @@ def test_wrong_mi_direction_moves_away_then_p300_reverses_it():
             assert ep.position_rad[-1] < 0 and not ep.metrics().success
         else:  # the reversal brought it back across the target
             assert ep.position_rad.max() > target
-
-
-@pytest.mark.integration
 def test_wrong_mi_direction_is_corrected_by_a_new_mi_decision():
     cfg = TaskConfig()
     rng = np.random.default_rng(3)
@@ -111,9 +90,6 @@ def test_wrong_mi_direction_is_corrected_by_a_new_mi_decision():
     assert ep.position_rad.max() > 0.02  # went the wrong way first
     assert len(ep.events_s) == 2  # ErrP at the wrong start, then at the target crossing
     assert ep.metrics().sse_pct < 0.5  # the offset turn then works as without the error
-
-
-@pytest.mark.integration
 def test_success_falls_and_time_rises_with_decoder_error_rates():
     params, seed = SchemeParams(3, 2.0, 1.5), 11
     srs, wrong_dir = [], []

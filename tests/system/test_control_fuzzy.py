@@ -10,8 +10,6 @@ from system.control.fuzzy import (
     trimf,
 )
 
-pytestmark = pytest.mark.unit
-
 
 def test_single_rule_fires_gives_centroid_of_its_output_set():
     # u = 1 spacing: only SMALL POSITIVE (peak 1) fires, alpha = 1; the inference is the whole

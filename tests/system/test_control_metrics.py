@@ -12,8 +12,6 @@ from system.control.metrics import (
     trace_metrics,
 )
 
-pytestmark = pytest.mark.unit
-
 
 def test_metrics_on_hand_made_trace():
     t = np.arange(0, 10.0, 1.0)

@@ -13,9 +13,6 @@ from system.control.nonlinear import (
 )
 
 DELAY_S = 0.475
-
-
-@pytest.mark.unit
 def test_law_definitions():
     law1 = relay_deadzone_law(0.5, 0.1)
     assert [law1(e) for e in (0.2, 0.1, 0.05, -0.05, -0.1, -0.3)] == [0.5, 0.5, 0, 0, -0.5, -0.5]
@@ -23,9 +20,6 @@ def test_law_definitions():
     assert law2(0.05) == pytest.approx(0.1) and law2(0.3) == 0.5 and law2(-0.3) == -0.5
     with pytest.raises(ValueError, match="gain_rad_s"):
         relay_deadzone_law(0.0, 0.1)
-
-
-@pytest.mark.unit
 def test_describing_function_values():
     # N(A) = 4K/(pi A) sqrt(1 - (delta/A)^2); peak 2K/(pi delta) at A = delta sqrt 2
     assert relay_deadzone_df(np.array(0.05), 1.0, 0.1) == 0.0

@@ -14,8 +14,6 @@ from system.control.brain_controller import (
 )
 from system.control.plant import inner_loop_tf, motor_tf, tachometer_gain
 
-pytestmark = pytest.mark.unit
-
 
 def test_motor_matches_eq_2_18():
     m = motor_tf()

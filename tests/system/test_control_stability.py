@@ -21,8 +21,6 @@ from system.control.stability import (
     stable_gain_range,
 )
 
-pytestmark = pytest.mark.unit
-
 
 @pytest.mark.parametrize(("n", "t_s", "lam"), [(3, 1.0, 0.5), (1, 2.0, 1.0), (5, 3.0, 0.2)])
 def test_stable_and_unstable_gain_either_side_of_margin(n, t_s, lam):

@@ -1,5 +1,5 @@
 """braindecode networks (ShallowFBCSPNet, EEGNet, ...) behind the scikit-learn interface, for
-the reference rows of the comparison tables (issue 3; not in the thesis).
+the reference rows of the comparison tables (not in the thesis).
 
 braindecode is an optional dependency (``pip install -e '.[reference]'``). Only its model
 classes are used; they are trained here by a plain torch loop, so the budget is explicit and
@@ -24,7 +24,23 @@ from eegnets.splits import split_validation
 
 def braindecode_model(name: str, n_chans: int, n_outputs: int, n_times: int, sfreq_hz: float,
                       **params) -> nn.Module:
-    """An untrained ``braindecode.models.<name>`` with braindecode's common signature."""
+    """An untrained ``braindecode.models.<name>`` with braindecode's common signature.
+
+    Parameters
+    ----------
+    name : str
+        A network class of ``braindecode.models`` (``ShallowFBCSPNet``, ``EEGNet``, ...).
+    n_chans, n_outputs, n_times : int
+        Channels, classes and samples per epoch.
+    sfreq_hz : float
+        Sampling rate in Hz.
+    **params
+        Passed to the network's constructor.
+
+    Returns
+    -------
+    torch.nn.Module
+    """
     with warnings.catch_warnings():   # braindecode's notices about its own defaults
         warnings.simplefilter("ignore", (DeprecationWarning, FutureWarning))
         from braindecode import models
@@ -45,8 +61,38 @@ class BraindecodeClassifier(ClassifierMixin, BaseEstimator):
     Training stops after ``max_epochs`` or when the validation loss has not improved for
     ``patience`` epochs. ``class_weight="balanced"`` weighs the loss by inverse class
     frequency (P300: one target per five flashes). ``model_params`` go to the network's
-    constructor. Fitted: ``classes_``, ``mean_``, ``scale_``, ``model_`` (the weights of
-    ``best_epoch_``), ``n_epochs_``.
+    constructor.
+
+    Parameters
+    ----------
+    model : str
+        A network of ``braindecode.models`` (:func:`braindecode_model`).
+    sfreq_hz : float
+        Sampling rate of the epochs in Hz.
+    max_epochs, patience, batch_size : int
+        Training length, early-stopping patience (epochs) and batch size.
+    lr, weight_decay : float
+        AdamW learning rate and weight decay.
+    val_fraction : float
+        Stratified fraction of the training trials used for early stopping.
+    class_weight : {None, "balanced"}
+        Loss weights by inverse class frequency when ``"balanced"``.
+    model_params : dict, optional
+        Passed to the network's constructor.
+    device : str
+        Torch device of training and inference.
+    random_state : int
+        Seed of the split, the initialisation and the batch order.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+    mean_, scale_ : ndarray
+        Per-channel standardisation of the fitting trials.
+    model_ : torch.nn.Module
+        The network with the weights of ``best_epoch_``.
+    n_epochs_ : int
+        Epochs trained.
     """
 
     def __init__(self, model: str = "ShallowFBCSPNet", sfreq_hz: float = 200.0,

@@ -25,8 +25,32 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     """Fig. 4.2 CNN on (n, L, T) maps (2-D features (n, k) are read as one row, (n, 1, k)).
 
     A stratified ``val_fraction`` of the training trials picks the best epoch (lowest
-    validation loss), as in ``train.py``. ``net`` keys are those of ``EEGCNN``.
-    Fitted: ``classes_``, ``decoder_``.
+    validation loss), as in ``train.py``.
+
+    Parameters
+    ----------
+    n_filters, kernel_time, pool_time : sequence of int
+        Filters, temporal kernel length and temporal pooling of each convolution block
+        (:class:`eegnets.models.EEGCNN`).
+    hidden : sequence of int
+        Widths of the fully connected layers.
+    dropout : float
+        Dropout before each fully connected layer.
+    max_epochs, batch_size : int
+        Training length and batch size.
+    lr, weight_decay : float
+        AdamW learning rate and weight decay.
+    val_fraction : float
+        Stratified fraction of the training trials held out to pick the best epoch.
+    random_state : int
+        Seed of the split, the initialisation and the batch order.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+        The training classes.
+    decoder_ : EEGDecoder
+        The trained decoder at its best epoch.
     """
 
     def __init__(self, n_filters: Sequence[int] = (8, 16, 32),

@@ -35,7 +35,22 @@ from eegnets.features._checks import check_positive
 
 class IntervalType2FuzzyClassifier(ClassifierMixin, BaseEstimator):
     """Interval type-2 fuzzy rule classifier (see the module docstring).
-    Fitted: ``means_``, ``stds_`` (n_classes, n_subsets, M) of the Gaussian type-1 sets."""
+
+    Parameters
+    ----------
+    n_subsets : int
+        Random subsets of each class's training trials; each gives one Gaussian type-1 set
+        per feature, and together they span the footprint of uncertainty.
+    random_state : int or None
+        Seed of the subset split.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+        The training classes.
+    means_, stds_ : ndarray
+        (n_classes, n_subsets, M) centres and widths of the Gaussian type-1 sets.
+    """
 
     def __init__(self, n_subsets: int = 5, random_state: int | None = 0) -> None:
         self.n_subsets = n_subsets
@@ -100,7 +115,17 @@ class IntervalType2FuzzyClassifier(ClassifierMixin, BaseEstimator):
 
 
 class GeneralType2FuzzyClassifier(IntervalType2FuzzyClassifier):
-    """General type-2 fuzzy rule classifier with ``n_planes`` zSlices (module docstring)."""
+    """General type-2 fuzzy rule classifier with ``n_planes`` zSlices (module docstring).
+
+    Parameters
+    ----------
+    n_subsets : int
+        As in :class:`IntervalType2FuzzyClassifier`.
+    n_planes : int
+        zSlices of the secondary membership, at levels ``k / n_planes``, k = 1..n_planes.
+    random_state : int or None
+        Seed of the subset split.
+    """
 
     def __init__(self, n_subsets: int = 5, n_planes: int = 4,
                  random_state: int | None = 0) -> None:

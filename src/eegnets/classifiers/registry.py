@@ -39,8 +39,23 @@ CLASSIFIERS: dict[str, Callable[..., BaseEstimator]] = {
 
 
 def make_classifier(name: str, scale: bool = True, **params) -> Pipeline | BaseEstimator:
-    """A fresh classifier by ``name`` (one of :data:`CLASSIFIERS`), ``params`` passed to the
-    scikit-learn estimator; with ``scale`` it is preceded by a ``StandardScaler``."""
+    """A fresh classifier by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CLASSIFIERS` (``lsvm``, ``rbf_svm``, ``lda``, ``qda``, ``knn``,
+        ``mlp``, ``naive_bayes``, ``swlda``, ``it2fs``, ``gt2fs``).
+    scale : bool
+        Precede the classifier by a ``StandardScaler``.
+    **params
+        Passed to the estimator, over the registry's defaults.
+
+    Returns
+    -------
+    Pipeline or BaseEstimator
+        Unfitted; a pipeline when ``scale``.
+    """
     if name not in CLASSIFIERS:
         raise ValueError(f"name must be one of {', '.join(map(repr, CLASSIFIERS))}, "
                          f"got {name!r}")

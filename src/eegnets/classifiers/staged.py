@@ -23,9 +23,20 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 class CascadeClassifier(ClassifierMixin, BaseEstimator):
     """Cascade of ``len(order) - 1`` binary copies of ``estimator`` (cloned per stage).
 
-    ``order``: the class labels in the order the stages peel them off; it must list every
-    training class exactly once. Fitted: ``stages_`` (one fitted estimator per stage,
-    predicting 1 for "this stage's class").
+    Parameters
+    ----------
+    order : sequence
+        The class labels in the order the stages peel them off; it must list every
+        training class exactly once.
+    estimator : BaseEstimator, optional
+        The binary classifier of each stage; default ``StandardScaler`` + RBF ``SVC``.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+        The training classes.
+    stages_ : list of BaseEstimator
+        One fitted estimator per stage, predicting 1 for "this stage's class".
     """
 
     def __init__(self, order: Sequence, estimator: BaseEstimator | None = None) -> None:
@@ -66,7 +77,22 @@ class CascadeClassifier(ClassifierMixin, BaseEstimator):
 
 def two_stage_mi_svm(rest_label, left_label, right_label, C: float = 1.0,
                      gamma: float | str = "scale") -> CascadeClassifier:
-    """2-stage RBF-SVM of 2.4.3.3: rest vs MI, then left vs right (scaled features)."""
+    """2-stage RBF-SVM of 2.4.3.3: rest vs MI, then left vs right (scaled features).
+
+    Parameters
+    ----------
+    rest_label, left_label, right_label
+        The class labels of rest, left-hand and right-hand imagery.
+    C : float
+        SVM regularisation of both stages.
+    gamma : float or str
+        RBF kernel width of both stages (scikit-learn's ``SVC(gamma=...)``).
+
+    Returns
+    -------
+    CascadeClassifier
+        Unfitted.
+    """
     return CascadeClassifier(order=(rest_label, left_label, right_label),
                              estimator=make_pipeline(StandardScaler(),
                                                      SVC(kernel="rbf", C=C, gamma=gamma)))
@@ -74,7 +100,20 @@ def two_stage_mi_svm(rest_label, left_label, right_label, C: float = 1.0,
 
 def hierarchical_ssvep_svm(no_ssvep_label, f1_label, f2_label, f3_label,
                            C: float = 1.0) -> CascadeClassifier:
-    """3-stage hierarchical linear SVM of 2.4.2.4: no SSVEP vs SSVEP, f1 vs not, f2 vs f3."""
+    """3-stage hierarchical linear SVM of 2.4.2.4: no SSVEP vs SSVEP, f1 vs not, f2 vs f3.
+
+    Parameters
+    ----------
+    no_ssvep_label, f1_label, f2_label, f3_label
+        The class labels of "no SSVEP" and of the three stimulus frequencies.
+    C : float
+        SVM regularisation of every stage.
+
+    Returns
+    -------
+    CascadeClassifier
+        Unfitted.
+    """
     return CascadeClassifier(order=(no_ssvep_label, f1_label, f2_label, f3_label),
                              estimator=make_pipeline(StandardScaler(),
                                                      SVC(kernel="linear", C=C)))

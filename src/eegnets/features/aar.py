@@ -60,6 +60,21 @@ class AARFeatures(TransformerMixin, BaseEstimator):
     """AAR coefficients with window averaging (2.4.4.2): (n, C, T) -> (n, C W) with
     ``pool_coefficients``, else (n, C W order); W = T // window samples (``window_s=None``:
     W = T, no averaging). ``update_coefficient=None`` takes the thesis' value for ``method``.
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz (converts ``window_s`` to samples).
+    order : int
+        AR model order.
+    method : {"rls", "lms"}
+        Adaptive estimator of the coefficients.
+    update_coefficient : float, optional
+        Forgetting / step size in (0, 1); ``None`` takes the thesis' value for ``method``.
+    window_s : float or None
+        Averaging window in seconds; ``None`` keeps every sample.
+    pool_coefficients : bool
+        Average over the AR coefficients too (one value per window and channel).
     """
 
     def __init__(self, sfreq_hz: float = 200.0, order: int = 6, method: str = "rls",

@@ -32,7 +32,20 @@ MI_FILTER_BANK_HZ: tuple[tuple[float, float], ...] = ((8.0, 12.0), (12.0, 16.0),
 
 
 def csp_log_variance(n_filters: int = 2, reg: float | str | None = None) -> Pipeline:
-    """Classical CSP + log-variance (eqs. 1.1-1.2, 2.28-2.30): (n, C, T) -> (n, L)."""
+    """Classical CSP + log-variance (eqs. 1.1-1.2, 2.28-2.30): (n, C, T) -> (n, L).
+
+    Parameters
+    ----------
+    n_filters : int
+        Filters per class contrast (:class:`eegnets.projections.OneVsRestCSP`).
+    reg : float, str or None
+        MNE's covariance regularisation.
+
+    Returns
+    -------
+    Pipeline
+        Unfitted ``OneVsRestCSP`` + ``LogVariance``.
+    """
     return make_pipeline(OneVsRestCSP(n_filters=n_filters, reg=reg, standardize=False),
                          LogVariance())
 
@@ -76,6 +89,17 @@ class RegularizedCSP(SpatialProjection):
     otherwise a (C, C) symmetric positive semi-definite matrix, e.g. a channel-noise
     covariance. Covariances are trace-normalised, so ``beta`` is relative to unit trace.
     Transform gives the filtered time series (n, L, T); add ``LogVariance`` for features.
+
+    Parameters
+    ----------
+    n_filters : int
+        Filters per class contrast (both ends of the spectrum for two classes).
+    beta : float
+        Weight of the penalty, >= 0.
+    penalty : ndarray, optional
+        (C, C) symmetric positive semi-definite ``M``; ``None`` is the identity.
+    standardize : bool
+        Scale each projected component to unit variance on the training data.
     """
 
     def __init__(self, n_filters: int = 2, beta: float = 0.1,
@@ -116,6 +140,30 @@ class FilterBankCSP(TransformerMixin, BaseEstimator):
     features of highest mutual information with the class (scikit-learn's
     ``mutual_info_classif``). (n, C, T) -> (n, k_best); ``k_best=None`` keeps all
     ``n_bands x L`` features. Sub-bands: zero-phase Butterworth band-passes of ``order``.
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    bands_hz : sequence of (float, float)
+        Sub-bands (low, high) in Hz; default four 4-Hz bands over 8-24 Hz.
+    n_filters : int
+        CSP filters per class contrast in each sub-band.
+    k_best : int or None
+        Features kept by mutual information; ``None`` keeps all.
+    order : int
+        Butterworth order of the sub-band filters.
+    random_state : int or None
+        Seed of the mutual-information estimate.
+
+    Attributes
+    ----------
+    sos_ : list of ndarray
+        Second-order sections of each sub-band filter.
+    csps_ : list of OneVsRestCSP
+        The fitted CSP of each sub-band.
+    selector_ : SelectKBest
+        The fitted feature selection.
     """
 
     def __init__(self, sfreq_hz: float, bands_hz: Sequence[tuple[float, float]] = MI_FILTER_BANK_HZ,
@@ -173,6 +221,11 @@ class MagnitudePhaseCSP(TransformerMixin, BaseEstimator):
     thesis' reference [179]. Filters from both ends of the spectrum as in classical CSP.
     Features: ``log(mean |w^H z|^2)``, the log-power of the complex projection (the complex
     analogue of eq. 2.30's log-variance). (n, C, T) -> (n, L).
+
+    Parameters
+    ----------
+    n_filters : int
+        Filters per class contrast, half from each end of the spectrum.
     """
 
     def __init__(self, n_filters: int = 2) -> None:

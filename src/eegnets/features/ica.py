@@ -12,7 +12,19 @@ from eegnets.projections import SpatialProjection
 class ICAProjection(SpatialProjection):
     """FastICA unmixing (scikit-learn) of the pooled training samples: (n, C, T) epochs ->
     (n, L, T) independent components, L = ``n_components`` (None: all C). Labels unused.
-    With ``standardize`` (default) each component has unit variance on the training data."""
+    With ``standardize`` (default) each component has unit variance on the training data.
+
+    Parameters
+    ----------
+    n_components : int or None
+        Independent components kept; ``None`` keeps one per channel.
+    max_iter : int
+        FastICA iterations.
+    random_state : int or None
+        Seed of FastICA's initialisation.
+    standardize : bool
+        Scale each component to unit variance on the training data.
+    """
 
     def __init__(self, n_components: int | None = None, max_iter: int = 500,
                  random_state: int | None = 0, standardize: bool = True) -> None:

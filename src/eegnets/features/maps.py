@@ -10,7 +10,10 @@ from sklearn.utils import Tags
 
 
 class FlattenMaps(TransformerMixin, BaseEstimator):
-    """(n, C, F, W) time-frequency maps (``STFTFeatures(flatten=False)``) -> (n, C F, W)."""
+    """(n, C, F, W) time-frequency maps (``STFTFeatures(flatten=False)``) -> (n, C F, W).
+
+    Stateless: ``fit`` learns nothing.
+    """
 
     def fit(self, X: np.ndarray, y: np.ndarray | None = None) -> FlattenMaps:
         return self
@@ -30,7 +33,15 @@ class FlattenMaps(TransformerMixin, BaseEstimator):
 class WaveletMaps(TransformerMixin, BaseEstimator):
     """Stationary (undecimated) wavelet transform, so that every level keeps the epoch's
     time axis: (n, C, T) -> (n, C x level, T') detail coefficients of levels 1..``level``,
-    T' = T cropped to a multiple of 2**level (PyWavelets ``swt``)."""
+    T' = T cropped to a multiple of 2**level (PyWavelets ``swt``).
+
+    Parameters
+    ----------
+    wavelet : str
+        A PyWavelets wavelet name.
+    level : int
+        Decomposition levels; the details of levels 1..level are kept.
+    """
 
     def __init__(self, wavelet: str = "db4", level: int = 3) -> None:
         self.wavelet = wavelet

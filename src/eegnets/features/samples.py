@@ -9,7 +9,13 @@ from sklearn.base import BaseEstimator, TransformerMixin
 
 class DecimatedSamples(TransformerMixin, BaseEstimator):
     """(n, C, T) epochs -> (n, C * ceil(T / step)) by keeping every ``step``-th sample
-    (after the 1-10 Hz band-pass, 200 Hz data keep their information at 40 Hz: step 5)."""
+    (after the 1-10 Hz band-pass, 200 Hz data keep their information at 40 Hz: step 5).
+
+    Parameters
+    ----------
+    step : int
+        Keep every ``step``-th sample (no anti-alias filter: band-pass the epochs first).
+    """
 
     def __init__(self, step: int = 5) -> None:
         self.step = step

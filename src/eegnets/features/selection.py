@@ -29,7 +29,15 @@ class MRMRSelector(SelectorMixin, BaseEstimator):
     """Greedy mRMR (difference form): repeatedly add the feature maximising
     ``I(f; y) - mean_{s in S} I(f; s)``, mutual informations estimated by scikit-learn's
     k-NN estimators (``mutual_info_classif`` / ``mutual_info_regression``).
-    Fitted: ``ranking_`` (indices in the order chosen), ``relevance_`` (M,)."""
+    Fitted: ``ranking_`` (indices in the order chosen), ``relevance_`` (M,).
+
+    Parameters
+    ----------
+    n_features : int
+        Features selected.
+    random_state : int or None
+        Seed of the k-NN mutual-information estimators.
+    """
 
     def __init__(self, n_features: int = 10, random_state: int | None = 0) -> None:
         self.n_features = n_features
@@ -93,6 +101,23 @@ class PSOSelector(SelectorMixin, BaseEstimator):
     clamped to ``max_velocity``, which keeps every feature a chance of being tried.
     Fitted: ``support_`` (M,), ``objective_`` (the best Obj3), ``history_`` (best per
     iteration).
+
+    Parameters
+    ----------
+    n_features : int
+        Features selected (the fixed number of ones of each particle).
+    n_particles, n_iterations : int
+        Swarm size and iterations.
+    inertia : float
+        Constriction factor w.
+    self_confidence, swarm_confidence : float
+        c1 and c2.
+    max_velocity : float
+        Velocities are clamped to ``[-max_velocity, max_velocity]``.
+    delta : float
+        ``delta`` of Obj3 (eq. 2.27), keeps the ratio finite.
+    random_state : int or None
+        Seed of the swarm.
     """
 
     def __init__(self, n_features: int = 10, n_particles: int = 30, n_iterations: int = 100,
@@ -168,6 +193,15 @@ class SWLDA(ClassifierMixin, BaseEstimator):
     leaves if ``p > p_remove``; until no change or ``max_features`` are in (thesis [44]:
     0.10 / 0.15, 60 features). Decision (eq. 1.13): ``w . f(x) - b > 0`` -> ``classes_[1]``.
     Fitted: ``support_`` (M,), ``coef_`` (n selected,), ``intercept_``.
+
+    Parameters
+    ----------
+    p_enter : float
+        Partial-F p-value below which a candidate feature enters.
+    p_remove : float
+        Partial-F p-value above which an included feature leaves.
+    max_features : int
+        Most features in the model.
     """
 
     def __init__(self, p_enter: float = 0.10, p_remove: float = 0.15,

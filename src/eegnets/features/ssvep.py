@@ -60,6 +60,23 @@ class SpectralPowerFeatures(TransformerMixin, BaseEstimator):
     ``method='welch'``: ``scipy.signal.welch`` with Hann windows of ``welch_window_s``,
     zero-padded to a ``step_hz`` resolution and linearly interpolated
     onto the grid. Fitted: ``freqs_hz_`` (S H K,).
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    method : {"ar", "welch"}
+        Spectrum estimate.
+    stimulus_hz : sequence of float
+        Stimulus frequencies in Hz.
+    n_harmonics : int
+        Harmonics per stimulus (the fundamental included).
+    half_width_hz, step_hz : float
+        Half width and step of the grid around each harmonic, in Hz.
+    ar_order : int
+        AR model order of ``method="ar"``.
+    welch_window_s : float
+        Welch window length in seconds.
     """
 
     def __init__(self, sfreq_hz: float, method: str = "ar",
@@ -113,7 +130,17 @@ def sine_cosine_references(freq_hz: float, n_harmonics: int, n_times: int,
 class CCAFeatures(TransformerMixin, BaseEstimator):
     """Largest canonical correlation (eqs. 1.9-1.12) between each epoch's channels and the
     sine/cosine references of each stimulus: (n, C, T) -> (n, S). scikit-learn's ``CCA``
-    with one component; ``rho`` is the correlation of the two canonical variates."""
+    with one component; ``rho`` is the correlation of the two canonical variates.
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    stimulus_hz : sequence of float
+        Stimulus frequencies in Hz.
+    n_harmonics : int
+        Harmonics of each stimulus in its references.
+    """
 
     def __init__(self, sfreq_hz: float, stimulus_hz: Sequence[float] = SSVEP_STIMULI_HZ,
                  n_harmonics: int = 3) -> None:
@@ -161,7 +188,17 @@ class _StimulusScoreClassifier(ClassifierMixin, BaseEstimator):
 
 
 class CCAClassifier(_StimulusScoreClassifier):
-    """SSVEP by CCA (1.6.1.2): the stimulus whose references correlate best."""
+    """SSVEP by CCA (1.6.1.2): the stimulus whose references correlate best.
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    stimulus_hz : sequence of float
+        Stimulus frequencies in Hz; the sorted training labels stand for them in order.
+    n_harmonics : int
+        Harmonics of each stimulus in its references.
+    """
 
     def __init__(self, sfreq_hz: float, stimulus_hz: Sequence[float] = SSVEP_STIMULI_HZ,
                  n_harmonics: int = 3) -> None:
@@ -191,6 +228,27 @@ class SinglePeakDetector(_StimulusScoreClassifier):
     ``peak="baseline"`` (ours) divides the PSD by the mean PSD of the training trials, all
     classes together, so that a stimulus counts by how much it raises its own bins above
     what they usually hold (a 10 Hz stimulus under a strong alpha rhythm, for instance).
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    stimulus_hz : sequence of float
+        Stimulus frequencies in Hz; the sorted training labels stand for them in order.
+    n_harmonics : int
+        Harmonics H summed in each score.
+    search_hz : float
+        Half width of the peak search window around each harmonic, in Hz.
+    min_peak_ratio : float
+        Best score over the runner-up's needed to report a stimulus.
+    welch_window_s : float
+        Welch window length in seconds.
+    no_peak_label : int
+        Label of a trial without a dominant peak.
+    peak : {"absolute", "snr", "baseline"}
+        How a peak is measured (see above).
+    flank_hz : float
+        Width of the flanking bands of ``peak="snr"``, in Hz.
     """
 
     def __init__(self, sfreq_hz: float, stimulus_hz: Sequence[float] = SSVEP_STIMULI_HZ,

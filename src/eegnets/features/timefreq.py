@@ -25,6 +25,11 @@ class HjorthFeatures(TransformerMixin, BaseEstimator):
     mobility(x); derivatives are first differences, so mobility is in radians per sample
     (a sinusoid of frequency f sampled at fs has mobility 2 sin(pi f / fs) ~ 2 pi f / fs and
     complexity 1). ``log_activity`` takes the log of the activity (scale-free for classifiers).
+
+    Parameters
+    ----------
+    log_activity : bool
+        Return ``log(activity)`` in place of the activity.
     """
 
     def __init__(self, log_activity: bool = False) -> None:
@@ -52,6 +57,13 @@ class DWTFeatures(TransformerMixin, BaseEstimator):
     level PyWavelets allows for T). Per channel the features are, from the coarsest
     approximation A_level through the details D_level ... D_1, ``log(mean(c^2))`` of each
     sub-band's coefficients. At sampling rate fs, D_j spans about fs/2^(j+1)..fs/2^j Hz.
+
+    Parameters
+    ----------
+    wavelet : str
+        A PyWavelets wavelet name.
+    level : int or None
+        Decomposition level; ``None`` takes the deepest one PyWavelets allows.
     """
 
     def __init__(self, wavelet: str = "db4", level: int | None = 4) -> None:
@@ -83,6 +95,19 @@ class STFTFeatures(TransformerMixin, BaseEstimator):
 
     Hann windows of ``window_s`` seconds with ``overlap`` (fraction), ``scipy.signal.stft``;
     keeps the bins with ``band_hz[0] <= f <= band_hz[1]``. Fitted: ``freqs_hz_`` (F,).
+
+    Parameters
+    ----------
+    sfreq_hz : float
+        Sampling rate in Hz.
+    window_s : float
+        Hann window length in seconds.
+    overlap : float
+        Overlap of consecutive windows, a fraction in [0, 1).
+    band_hz : (float, float)
+        Frequency band kept, in Hz.
+    flatten : bool
+        Return (n, C F W) vectors in place of (n, C, F, W) maps.
     """
 
     def __init__(self, sfreq_hz: float, window_s: float = 0.5, overlap: float = 0.5,

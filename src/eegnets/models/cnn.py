@@ -27,7 +27,26 @@ from torch import nn
 
 
 class EEGCNN(nn.Module):
-    """(N, L, T) -> (N, n_outputs) logits."""
+    """(N, L, T) -> (N, n_outputs) logits.
+
+    Parameters
+    ----------
+    n_chans : int
+        Input rows L (projected components or feature rows).
+    n_outputs : int
+        Classes, >= 2.
+    n_times : int
+        Samples per input, at least the product of ``pool_time``.
+    n_filters, kernel_time, pool_time : sequence of int
+        Filters, temporal kernel length and temporal max-pooling of the three convolution
+        stages of Fig. 4.2.
+    kernel_chans : int
+        Kernel height over the input rows (1: each row filtered alone).
+    hidden : sequence of int
+        Widths of the fully connected layers.
+    dropout : float
+        Dropout after each fully connected hidden layer.
+    """
 
     def __init__(self, n_chans: int, n_outputs: int, n_times: int,
                  n_filters: Sequence[int] = (16, 32, 64), kernel_time: Sequence[int] = (11, 7, 5),

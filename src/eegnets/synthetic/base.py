@@ -1,7 +1,7 @@
 """Shared machinery of the synthetic recordings: subject heads, background EEG and the
 assembly of MNE ``Raw`` objects with annotations.
 
-Background (issue 2 / thesis 2.4, 2.5.1): spatially correlated 1/f noise from random
+Background (thesis 2.4, 2.5.1): spatially correlated 1/f noise from random
 cortical sources, an occipital alpha rhythm, 50 Hz line noise (the amplifiers of 2.5.1 and
 4.5.1 notch it; we leave it in so that preprocessing has to cope), sensor noise and blink
 artefacts on frontal channels. Paradigm classes add their task-related sources on top.

@@ -7,7 +7,7 @@ Shapes: ``N`` images, ``K`` object classes (background excluded), ``D`` detectio
 RPN, two-layer box head; the same parameters), ``"resnet18"`` the same on a ResNet-18 with a
 128-channel FPN and a 256-wide box head for a CPU profile (the 256-channel FPN would cost
 more than the ResNet-18 under it at these input sizes). Input
-sizes and anchors follow OOGNet's profiles (:data:`oognet.model.model.PROFILE_DEFAULTS`), so
+sizes and anchors follow OOGNet's profiles (``configs/model/oognet_profile/``), so
 that every row of Table 4.4 sees images of the same size. Objects of 40-50 px at 640 x 480
 shrink to 10-25 px there, so the anchors are torchvision's (32-512 px for 800 px inputs)
 scaled by about ``min_size / 800``.
@@ -31,11 +31,12 @@ from torchvision.models.detection.backbone_utils import BackboneWithFPN
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
+from bcirun.optim import OPTIMIZERS
 from oognet.baselines.common import fit_epochs, model_device
 from oognet.data.datamodule import collate
 from oognet.data.dataset import Sample
 from oognet.model.backbone import load_resnet
-from oognet.training import OPTIMIZERS, optimizer_and_schedule
+from oognet.optim import optimizer_and_schedule
 
 DETECTOR_PROFILES: dict[str, dict[str, Any]] = {
     "resnet50": {"min_size": 224, "max_size": 320, "anchor_sizes": (8, 16, 32, 64, 128),
@@ -124,7 +125,7 @@ def train_detector(model: FasterRCNN, dataset: Dataset[Sample], epochs: int, lr:
     ``optimizer``: ``"sgd"`` with ``momentum`` (Ren et al. 2015) or ``"adamw"``. The rate
     rises linearly over ``warmup_steps`` steps (torchvision's and Detectron's recipes; it
     keeps a random start from diverging) and is multiplied by ``lr_gamma`` every
-    ``lr_step_steps`` steps (``None``: never), the schedule of :mod:`oognet.training`, so
+    ``lr_step_steps`` steps (``None``: never), the schedule of :mod:`oognet.optim`, so
     that the detector can train with OOGNet's own recipe. Data order and the transform's
     random draws follow ``seed``.
     """
@@ -152,5 +153,5 @@ def detect(model: FasterRCNN, samples: Sequence[Sample]) -> list[dict[str, Tenso
     return [{k: v.cpu() for k, v in d.items()} for d in out]
 
 
-__all__ = ["DETECTOR_PROFILES", "OPTIMIZERS", "detect", "detector_losses", "faster_rcnn",
+__all__ = ["DETECTOR_PROFILES", "detect", "detector_losses", "faster_rcnn",
            "resnet_fpn", "train_detector"]

@@ -27,7 +27,6 @@ import copy
 import json
 import os
 import pickle
-import tempfile
 import warnings
 import zipfile
 from collections.abc import Callable, Iterator
@@ -39,6 +38,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from bcirun.files import atomic_write
 from oognet.data.dataset import depth_to_3channel
 from oognet.model.model import OOGNet, merge_rgbd, oognet
 
@@ -70,20 +70,6 @@ def _torchscript() -> Iterator[None]:
         yield
 
 
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` for a temporary file beside ``path``, then rename it over ``path``;
-    on any error the temporary file is removed and ``path`` is left as it was."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    return path
-
-
 def _metadata(model: OOGNet, run_config: dict[str, Any] | None) -> dict[str, Any]:
     """Everything but the weights: config, class names, normalisation, input convention."""
     if not isinstance(model, OOGNet):
@@ -109,7 +95,7 @@ def save_oognet(model: OOGNet, path: str | os.PathLike[str],
     """
     payload = {"format": CHECKPOINT_FORMAT, **_metadata(model, run_config),
                "state_dict": model.state_dict()}
-    return _atomic_write(Path(path), lambda tmp: torch.save(payload, tmp))
+    return atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
 
 def load_torch_file(path: Path, map_location: str | torch.device = "cpu") -> Any:
@@ -136,7 +122,21 @@ def read_checkpoint(path: str | os.PathLike[str],
 def load_oognet(path: str | os.PathLike[str], map_location: str | torch.device = "cpu",
                 ) -> OOGNet:
     """Rebuild the model saved by :func:`save_oognet`, in eval mode. No ResNet weights file is
-    needed: every weight comes from the checkpoint."""
+    needed: every weight comes from the checkpoint.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The checkpoint (a run's ``oognet.pt``).
+    map_location : str or torch.device
+        Where the tensors are loaded.
+
+    Returns
+    -------
+    OOGNet
+        Rebuilt by :func:`oognet.model.oognet` from the stored config, with the stored
+        weights and target statistics.
+    """
     return _model_from(read_checkpoint(path, map_location))
 
 
@@ -201,7 +201,7 @@ def export_oognet(model: OOGNet, path: str | os.PathLike[str],
         with _torchscript():
             torch.jit.save(program, str(tmp), _extra_files=extra)
 
-    return _atomic_write(Path(path), write)
+    return atomic_write(path, write)
 
 
 @dataclass(frozen=True)
@@ -295,7 +295,22 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
                         min_score: float = 0.0) -> GraspDetector:
     """A :class:`GraspDetector` from an exported program (:func:`export_oognet`) or a
     checkpoint (:func:`save_oognet`), on ``device``. Anything else raises ``ValueError``
-    naming the file; a missing file ``FileNotFoundError``."""
+    naming the file; a missing file ``FileNotFoundError``.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A run's ``oognet.torchscript.pt`` or ``oognet.pt``.
+    device : str or torch.device
+        Where the model runs.
+    min_score : float
+        Detections scoring below it are dropped.
+
+    Returns
+    -------
+    GraspDetector
+        ``detector(rgb, depth_m)`` -> :class:`ObjectGrasp` list, best first.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such model file")

@@ -27,7 +27,7 @@ has to pick between rectangles that are almost equally near the box centre but d
 orientation by the metric's 30° or more (a cube's two grasps 90° apart): across objects such a
 target switches between orientations, which can pull a regressed angle between them (at the
 CPU budget the min-over-rectangles target, which switches nothing, did not lift those classes;
-``docs/table_4_4_cpu_log.md``, seed-2 true-box block).
+``docs/results/table_4_4_log.md``, seed-2 true-box block).
 
 Shapes: ``R`` objects of an image, ``G`` rectangles of the image, ``N`` objects in all, ``D``
 grasp code size, ``K`` classes.

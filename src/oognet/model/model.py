@@ -15,6 +15,7 @@ input image's pixels. Inference alone is :meth:`OOGNet.detect` on merged images
 
 Two profiles share the method: ``"resnet101"`` (the thesis) and ``"resnet18"`` (the same split
 of a smaller ResNet, small input, for CPU runs and tests); see :mod:`oognet.model.backbone`.
+Their sizes are in ``configs/model/oognet_profile/`` (:mod:`oognet.model.profiles`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from oognet.model.heads import (
     roi_pool,
 )
 from oognet.model.postprocess import resize_grasps
+from oognet.model.profiles import profile_names, profile_sizes
 from oognet.model.rpn import oognet_rpn
 from oognet.model.targets import DEFAULT_ANGLE_BINS, GraspCoder, TargetStats
 
@@ -51,21 +53,6 @@ BOX_HEADS = ("mlp", "resnet")  # see oognet.model.heads
 # 4.4.2: 5·k outputs | one grasp (ablation) | one grasp per cell of the 7×7 map (ablation)
 GRASP_OUTPUTS = ("per_class", "agnostic", "cells")
 TARGET_KEYS = ("boxes", "labels", "grasps", "grasp_object")
-
-# Per-profile sizes. resnet101: 224 px input -> 28×28×1024 merged map (4.4.1), anchors scaled
-# from Faster R-CNN's 128-512 at ~600 px. resnet18: 128 px input, heads narrowed with the map.
-# stream_stride 8 is the thesis' map; 4 is an ablation (oognet.model.backbone).
-PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
-    "resnet101": {"min_size": 224, "max_size": 320, "anchor_sizes": (32.0, 64.0, 128.0),
-                  "box_reduced_channels": 256, "box_representation": 1024,
-                  "grasp_hidden": (1024, 1024), "rpn_post_nms_top_n": (2000, 300),
-                  "rois_per_image": 128, "stream_stride": 8},
-    "resnet18": {"min_size": 128, "max_size": 192, "anchor_sizes": (16.0, 32.0, 64.0),
-                 "box_reduced_channels": 64, "box_representation": 256,
-                 "grasp_hidden": (256, 256), "rpn_post_nms_top_n": (300, 100),
-                 "rois_per_image": 64, "stream_stride": 8},
-}
-
 
 def merge_rgbd(rgb: Tensor, depth: Tensor) -> Tensor:
     """One RGB and one 3-channel depth image ``(3, H, W)`` -> float ``(6, H, W)`` in 0-1 (uint8
@@ -183,35 +170,61 @@ def oognet(num_classes: int, backbone: str = "resnet101",
            **overrides: Any) -> OOGNet:
     """Build OOGNet for ``num_classes`` object classes (background excluded).
 
-    ``backbone``: ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile). ``weights_path`` is
-    torchvision's ImageNet state dict of that ResNet, loaded into both streams and the grasp
-    trunk; ``pretrained=False`` starts from random weights, explicitly (see
-    :func:`oognet.model.backbone.load_resnet`). New layers start from N(0, 0.02) (4.6.2).
-    ``angle_encoding``: ``"angle"`` (5 codes, thesis), ``"cos_sin"`` (6 codes, ablation) or
-    ``"bins"`` (``angle_bins`` orientation bins with an offset each, ablation; see
-    :mod:`oognet.model.targets`).
-    ``norm``: ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
-    ``box_weight`` and ``grasp_weight`` are λ and λ' of eq. 4.8 (1 in the thesis; 0 switches
-    a term off for ablations). ``box_head``: ``"mlp"`` (reduced ROI + two-layer MLP, default)
-    or ``"resnet"`` (a copy of the grasp trunk; ablation), see :mod:`oognet.model.heads`.
-    ``grasp_target``: which of an object's rectangles a ROI regresses, ``"nearest"`` (default)
-    or ``"best"`` (ablation), see :mod:`oognet.model.targets`.
-    ``grasp_output``: ``"per_class"`` (5·k outputs, one grasp per class, 4.4.2; default) or
-    ``"agnostic"`` (5 outputs shared by all classes; ablation, see :class:`GraspHead`) or
-    ``"cells"`` (a quality and a grasp per cell of the trunk's 7×7 map, the best cell's grasp
-    kept, shared by all classes; ablation, see :class:`CellGraspHead`).
-    ``overrides`` replace entries of :data:`PROFILE_DEFAULTS` (e.g. ``min_size=96``, or
-    ``stream_stride=4``: streams ending at stride 4, an ablation, see
-    :mod:`oognet.model.backbone`).
+    Parameters
+    ----------
+    num_classes : int
+        Object classes ``K``, background excluded.
+    backbone : str
+        ``"resnet101"`` (thesis) or ``"resnet18"`` (CPU profile): the ResNet of both streams
+        and of the grasp trunk, and the profile whose sizes are the defaults of ``overrides``
+        (:func:`oognet.model.profiles.profile_sizes`).
+    weights_path : str or PathLike, optional
+        torchvision's ImageNet state dict of that ResNet, loaded into both streams and the
+        grasp trunk (:func:`oognet.model.backbone.load_resnet`). New layers start from
+        N(0, 0.02) (4.6.2).
+    pretrained : bool
+        ``False`` starts from random weights, explicitly.
+    angle_encoding : str
+        ``"angle"`` (5 codes, thesis), ``"cos_sin"`` (6 codes, ablation) or ``"bins"``
+        (``angle_bins`` orientation bins with an offset each, ablation; see
+        :mod:`oognet.model.targets`).
+    norm : str, optional
+        ``"frozen_bn"`` (default with pretrained weights) or ``"bn"`` (default without).
+    class_names : list of str, optional
+        Names of the labels ``1..K``, stored in ``config``.
+    box_weight, grasp_weight : float
+        λ and λ' of eq. 4.8 (1 in the thesis; 0 switches a term off for ablations).
+    box_head : str
+        ``"mlp"`` (reduced ROI + two-layer MLP, default) or ``"resnet"`` (a copy of the grasp
+        trunk; ablation), see :mod:`oognet.model.heads`.
+    grasp_target : str
+        Which of an object's rectangles a ROI regresses: ``"nearest"`` (default) or ``"best"``
+        (ablation), see :mod:`oognet.model.targets`.
+    grasp_output : str
+        ``"per_class"`` (5·k outputs, one grasp per class, 4.4.2; default), ``"agnostic"`` (5
+        outputs shared by all classes; ablation, :class:`GraspHead`) or ``"cells"`` (a quality
+        and a grasp per cell of the trunk's 7×7 map, the best cell's grasp kept; ablation,
+        :class:`CellGraspHead`).
+    angle_bins : int
+        Orientation bins of ``angle_encoding="bins"``.
+    **overrides
+        Replace sizes of the profile (e.g. ``min_size=96``, or ``stream_stride=4``: streams
+        ending at stride 4, an ablation, see :mod:`oognet.model.backbone`).
+
+    Returns
+    -------
+    OOGNet
+        In training mode; ``config`` holds the resolved arguments (the weights aside), from
+        which :func:`oognet.model.export.load_oognet` rebuilds it.
     """
     if not isinstance(num_classes, int) or num_classes < 1:
         raise ValueError(f"num_classes must be a positive int, got {num_classes!r}")
-    if backbone not in PROFILE_DEFAULTS:
-        raise ValueError(f"backbone must be one of {tuple(PROFILE_DEFAULTS)}, got {backbone!r}")
-    unknown = set(overrides) - set(PROFILE_DEFAULTS[backbone])
+    if backbone not in profile_names():
+        raise ValueError(f"backbone must be one of {profile_names()}, got {backbone!r}")
+    sizes = profile_sizes(backbone)
+    unknown = set(overrides) - set(sizes)
     if unknown:
-        raise ValueError(f"unknown oognet options {sorted(unknown)}; allowed: "
-                         f"{sorted(PROFILE_DEFAULTS[backbone])}")
+        raise ValueError(f"unknown oognet options {sorted(unknown)}; allowed: {sorted(sizes)}")
     norm = norm or ("frozen_bn" if pretrained else "bn")
     if norm not in NORM_LAYERS:
         raise ValueError(f"norm must be one of {tuple(NORM_LAYERS)}, got {norm!r}")
@@ -224,7 +237,8 @@ def oognet(num_classes: int, backbone: str = "resnet101",
         raise ValueError(f"grasp_output must be one of {GRASP_OUTPUTS}, got {grasp_output!r}")
     if class_names is not None and len(class_names) != num_classes:
         raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
-    opts = {**PROFILE_DEFAULTS[backbone], **overrides}
+    opts = {**sizes, **{k: tuple(v) if isinstance(v, list) else v
+                        for k, v in overrides.items()}}
 
     streams, trunk, trunk_channels = build_backbone(backbone, weights_path, pretrained,
                                                     NORM_LAYERS[norm], opts["stream_stride"])

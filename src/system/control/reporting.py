@@ -1,13 +1,10 @@
-"""Shared helpers of the table scripts: CLI options, decoder loading, CSV/Markdown, plots."""
+"""Shared helpers of the controller tables: CLI options, decoder loading, result rows,
+Markdown and trace plots."""
 
 from __future__ import annotations
 
 import argparse
-import csv
 import functools
-import json
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -18,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bcirun.cli import script_parser  # noqa: E402
+from bcirun.tables import markdown_table  # noqa: E402
 from system.control.decoders import DecoderModel, load_confusion, load_measured  # noqa: E402
 from system.control.simulation import (  # noqa: E402
     LINK_LED_HZ,
@@ -28,7 +27,6 @@ from system.control.simulation import (  # noqa: E402
     Summary,
     TaskConfig,
     nominal_k_over_ts,
-    run_monte_carlo,
 )
 from system.control.stability import DECAY_GRID, K_READINGS, best_decay  # noqa: E402
 
@@ -49,11 +47,11 @@ CONFUSION_MAPPING: dict[str, dict[str, object]] = {
 ABSOLUTE_LANDMARKS = (0.02, 12)  # --landmarks absolute: 0.02 rad spacing, 12 LEDs a side
 
 
-def base_parser(description: str, default_out: str, default_trials: int) -> argparse.ArgumentParser:
-    """Options shared by the table scripts: output, seed, trials, decoders, readings, lambda."""
-    ap = argparse.ArgumentParser(description=description)
-    ap.add_argument("--out", type=Path, default=Path(default_out), help="output folder")
-    ap.add_argument("--seed", type=int, default=0, help="random seed (recorded in run.json)")
+def base_parser(doc: str | None, default_out: str, default_trials: int
+                ) -> argparse.ArgumentParser:
+    """Options shared by the table scripts: :func:`bcirun.cli.script_parser`'s ``--out`` and
+    ``--seed``, then trials, decoders, readings and lambda."""
+    ap = script_parser(doc, default_out)
     ap.add_argument("--trials", type=int, default=default_trials, help="3-link trials per cell")
     for name in DECODER_NAMES:
         group = ap.add_mutually_exclusive_group()
@@ -110,9 +108,9 @@ def base_parser(description: str, default_out: str, default_trials: int) -> argp
     return ap
 
 
-def scheme_parser(description: str, default_out: str) -> argparse.ArgumentParser:
+def scheme_parser(doc: str | None, default_out: str) -> argparse.ArgumentParser:
     """``base_parser`` plus the constant-speed schemes' reach time (Tables 2.15, 3.5)."""
-    ap = base_parser(description, default_out, default_trials=150)
+    ap = base_parser(doc, default_out, default_trials=150)
     ap.add_argument(
         "--baseline-reach-s",
         type=float,
@@ -197,31 +195,11 @@ def decoders_from_args(args: argparse.Namespace) -> Decoders:
     return Decoders(**models)
 
 
-def write_csv(path: Path, rows: Sequence[dict]) -> None:
-    """Write rows atomically (temp file then os.replace); columns: union of keys, in order."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fields = list(dict.fromkeys(k for r in rows for k in r))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, path)
-
-
-def write_json(path: Path, payload: dict) -> None:
-    """Atomic JSON write (run settings: seed, trials, decoders)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(payload, fh, indent=2, default=str)
-    os.replace(tmp, path)
-
-
-def run_record(args: argparse.Namespace, decoders: Decoders, cfg: TaskConfig, **extra) -> dict:
-    """Everything needed to rerun a table: arguments (seed included), task and decoders."""
+def control_record(decoders: Decoders, cfg: TaskConfig, **extra) -> dict:
+    """The run record's entries of a controller table beside the seed and arguments
+    (:func:`bcirun.cli.run_record`): the task readings and every decoder model."""
     models = {name: asdict(getattr(decoders, name)) for name in DECODER_NAMES}
-    return {"args": vars(args), "task": asdict(cfg), "decoders": models, **extra}
+    return {"task": asdict(cfg), "decoders": models, **extra}
 
 
 def summary_row(label: str, s: Summary, reference: dict[str, float] | None = None) -> dict:
@@ -261,15 +239,15 @@ def markdown(rows: Sequence[dict]) -> str:
     for _, _, title in pairs:
         head += [title, "thesis"]
     head += ["SSE median %", "trial SR %", "settled %", "wrong link %", "wrong MI %"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = []
     for r in rows:
         cells = [str(r["case"]), *[str(r.get(k, "")) for k in extra]]
         for m, c, _ in pairs:
             cells += [f"{r[m]} ± {r[c]}", str(r.get(f"thesis_{m}", ""))]
         keys = ("SSE_median_pct", "trial_SR_pct", "settled_pct", "wrong_link_pct")
         cells += [str(r[k]) for k in (*keys, "wrong_dir_pct")]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(cells)
+    return markdown_table(head, lines)
 
 
 def plot_episodes(path: Path, episodes: Sequence[Episode], title: str) -> None:
@@ -298,28 +276,3 @@ def plot_episodes(path: Path, episodes: Sequence[Episode], title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def run_scheme_table(
-    args: argparse.Namespace,
-    decoders: Decoders,
-    cases: Sequence[tuple[str, str, SchemeParams, dict[str, float]]],
-    table: str,
-) -> list[dict]:
-    """Simulate each (label, scheme, params, thesis reference) case; write CSV, plots, run.json."""
-    cfg = task_config_from_args(args)
-    rows = []
-    for i, (label, scheme, params, ref) in enumerate(cases):
-        summary, trials = run_monte_carlo(
-            scheme, params, args.trials, seed=args.seed + 1000 * i, decoders=decoders, cfg=cfg
-        )
-        row = summary_row(label, summary, ref)
-        if scheme == "proposed":
-            row["lambda"] = params.decay_per_s
-        rows.append(row)
-        plot_episodes(args.out / f"traces_{scheme}.png", trials[0], label)
-    write_csv(args.out / f"{table}.csv", rows)
-    write_json(args.out / "run.json", run_record(args, decoders, cfg, cases=[c[:3] for c in cases]))
-    print(f"## {table} (simulated, {args.trials} trials x 3 links per row, seed {args.seed})\n")
-    print(markdown(rows))
-    return rows
