@@ -29,8 +29,9 @@ def find_checkout(start: Path | None = None) -> Path | None:
 
 def code_version(repo: Path | None = None) -> str:
     """The commit of checkout ``repo`` (default: the one holding this code, else the one
-    holding the working directory), with ``+uncommitted changes`` when tracked files differ
-    from it. Outside a git checkout: the installed package version, marked as such. Ties a
+    holding the working directory), with ``+uncommitted changes`` when the checkout differs
+    from it: a changed tracked file, or a new file git does not ignore (new code not yet
+    committed). Outside a git checkout: the installed package version, marked as such. Ties a
     table to the code that produced it."""
     repo = repo or find_checkout() or find_checkout(Path.cwd())
     if repo is None:
@@ -42,9 +43,8 @@ def code_version(repo: Path | None = None) -> str:
     try:
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], check=True,
                               capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
-                                "--untracked-files=no"], check=True, capture_output=True,
-                               text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain"], check=True,
+                               capture_output=True, text=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError) as exc:
         return f"unknown ({repo} is not a git checkout: {exc})"
     return f"{head}+uncommitted changes" if dirty else head

@@ -29,8 +29,16 @@ def test_code_version_names_the_commit_and_uncommitted_changes(tmp_path):
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
     head = git("rev-parse", "HEAD")
     assert len(head) == 40 and code_version(repo) == head
-    (repo / "untracked.txt").write_text("ignored")
+    (repo / ".gitignore").write_text("outputs/\n")
+    git("add", ".gitignore")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "two")
+    head = git("rev-parse", "HEAD")
+    (repo / "outputs").mkdir()
+    (repo / "outputs" / "table.csv").write_text("an ignored output")
     assert code_version(repo) == head
+    (repo / "new_module.py").write_text("uncommitted code")
+    assert code_version(repo) == f"{head}+uncommitted changes"
+    (repo / "new_module.py").unlink()
     (repo / "f.txt").write_text("b")
     assert code_version(repo) == f"{head}+uncommitted changes"
 
