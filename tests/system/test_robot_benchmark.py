@@ -1,9 +1,11 @@
-"""The kinematics benchmark times every pose it is given and ends with its machine line."""
+"""The robot benchmarks time every pose and trial they are given and end with their machine
+lines."""
 
 from __future__ import annotations
 
 import re
 
+from system.grasping.benchmark import trial_benchmark
 from system.robot.benchmark import WARMUP, kinematics_benchmark
 
 
@@ -16,3 +18,11 @@ def test_the_benchmark_times_each_pose_and_ends_with_the_ik_line() -> None:
     last = outputs.printed.splitlines()[-1]
     assert re.fullmatch(r"ik: \d+\.\d us", last)
     assert float(last.split()[1]) == rows[0]["median_us"]
+
+
+def test_the_trial_benchmark_times_whole_trials() -> None:
+    """One ground-truth cube trial: it succeeds, and its wall time is the median reported."""
+    outputs, median_s = trial_benchmark(n_trials=1, seed=0)
+    (row,) = outputs.tables["trials.csv"]
+    assert row["success"] and row["reason"] == ""
+    assert row["simulated_s"] > 0 and median_s == row["wall_s"] > 0
