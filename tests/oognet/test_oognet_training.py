@@ -180,13 +180,15 @@ def _epoch_means(path: Path, key: str) -> list[float]:
 def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path, boxes_dataset):
     root = boxes_dataset(tmp_path / "boxes", n_images=20, seed=1)
     out = tmp_path / "run"
-    cfg = _toy_cfg(out, root, "model.epochs.rpn=1", "model.epochs.end_to_end=3")
+    cfg = _toy_cfg(out, root, "model.epochs.rpn=1", "model.epochs.end_to_end=6")
     result = run_grasp_experiment(cfg, out)
     rpn = _epoch_means(out / "logs" / "rpn" / "version_0" / "metrics.csv", "rpn/loss")
     e2e = _epoch_means(out / "logs" / "end_to_end" / "version_0" / "metrics.csv",
                        "end_to_end/loss")
-    assert len(rpn) == 1 and len(e2e) == 3
-    assert e2e[-1] < 0.8 * e2e[0], e2e   # the joint loss (RPN + eq. 4.8) falls
+    assert len(rpn) == 1 and len(e2e) == 6
+    # The joint loss (RPN + eq. 4.8) falls: the last three epochs' mean below 0.85 x the first
+    # epoch's (0.49-0.72 across seeds 0-5; a single last epoch scatters too much for a bar).
+    assert sum(e2e[3:]) / 3 < 0.85 * e2e[0], e2e
     assert (out / "checkpoints" / "best.ckpt").is_file()
     assert (out / "training_curves.png").stat().st_size > 0
     assert result.row["checkpoint"].endswith("best.ckpt")
