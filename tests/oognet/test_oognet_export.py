@@ -1,6 +1,6 @@
-"""OOGNet's checkpoint, TorchScript export and grasp-detector loader (issue 6 "Export"): the
-program and the loader reproduce the eager model, the loader preprocesses as the dataset does
-(4.6.2) and returns its documented fields, bad files fail clearly, writes are atomic.
+"""OOGNet's checkpoint, TorchScript export and grasp-detector loader: the program and the
+loader reproduce the eager model, the loader preprocesses as the dataset does (4.6.2) and
+returns its documented fields, bad files fail clearly, writes are atomic.
 
 Shapes: H x W the input image; ResNet-18 profile at 64 px so that each test is quick.
 """

@@ -1,4 +1,5 @@
-"""Consistency check of a generated dataset against its own masks (issue "must show")."""
+"""Consistency check of a generated dataset against its own masks: every box is its mask's
+extent and every grasp centre lies on its object's mask."""
 
 from __future__ import annotations
 
