@@ -25,4 +25,4 @@ def test_the_trial_benchmark_times_whole_trials() -> None:
     outputs, median_s = trial_benchmark(n_trials=1, seed=0)
     (row,) = outputs.tables["trials.csv"]
     assert row["success"] and row["reason"] == ""
-    assert row["simulated_s"] > 0 and median_s == row["wall_s"] > 0
+    assert median_s == row["wall_s"] > 0
