@@ -11,6 +11,7 @@ Amplitudes are in microvolts; the ``Raw`` objects hold volts as MNE expects.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mne
@@ -116,6 +117,25 @@ class SyntheticEEG(ABC):
         head = SubjectHead(profile_rng, self.channels)
         profile = self._task_profile(profile_rng, head)
         return [self._session(subject, s, head, profile) for s in range(1, self.n_sessions + 1)]
+
+    def synthesize(self, subject: int, events: Sequence[Event], duration_s: float,
+                   rng: np.random.Generator) -> np.ndarray:
+        """(n_channels, n) volts of ``subject``'s EEG for ``duration_s`` seconds with the
+        task ``events`` (onsets relative to the block's start), as a session of :meth:`load`
+        would hold them: the same head and task profile, fresh background draws from ``rng``.
+
+        This is how a simulated user produces EEG online, one block per decision window.
+        """
+        if subject not in self.subjects:
+            raise ValueError(f"subject {subject} not in 1..{self.n_subjects}")
+        if duration_s <= 0:
+            raise ValueError(f"duration_s must be > 0, got {duration_s}")
+        profile_rng = np.random.default_rng([self.seed, subject])
+        head = SubjectHead(profile_rng, self.channels)
+        profile = self._task_profile(profile_rng, head)
+        n = int(round(duration_s * self.sfreq))
+        return 1e-6 * (self._background(n, head, rng)
+                       + self._task_signal(n, list(events), head, profile, rng))
 
     def _session(self, subject: int, session: int, head: SubjectHead,
                  profile: dict) -> mne.io.BaseRaw:

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,12 +78,15 @@ class TrialFailure(Exception):
 @dataclass(frozen=True)
 class MotionSummary:
     """One motion of the trial: its name, simulated duration (s), the largest measured axis
-    speed as a fraction of its maximum, and the configuration (6,) it ended in (rad)."""
+    speed as a fraction of its maximum, the configuration (6,) it ended in (rad), and the
+    measured trace: times (n,) s from the motion's start and axis angles (n, 6) rad."""
 
     name: str
     duration_s: float
     peak_speed_fraction: float
     q_end_rad: np.ndarray
+    t_s: np.ndarray | None = None
+    q_rad: np.ndarray | None = None
 
 
 @dataclass
@@ -159,7 +163,8 @@ class _Trial:
         m = motion.measured
         self.result.motions.append(MotionSummary(
             name, float(m.t_s[-1]),
-            float(np.max(np.abs(m.qdot_rad_s) / max_speeds_rad_s())), m.q_rad[-1].copy()))
+            float(np.max(np.abs(m.qdot_rad_s) / max_speeds_rad_s())), m.q_rad[-1].copy(),
+            m.t_s.copy(), m.q_rad.copy()))
         self.result.simulated_s += float(m.t_s[-1])
         return motion
 
@@ -180,10 +185,14 @@ class _Trial:
 
     # --- the trial ---------------------------------------------------------------------------
     def run(self, perception: Perception, predictor: GraspPredictor) -> None:
+        self.grasp(*self.select(perception), predictor)
+
+    def select(self, perception: Perception) -> tuple[str, np.ndarray]:
+        """Pan and tilt to the target, perceive, choose (4.3.2); returns the chosen object's
+        class and its centroid's 3-D point (m, base frame)."""
         scene, robot, s, r = self.scene, self.robot, self.settings, self.result
         target = scene.target
         clock = time.perf_counter()
-        # selection: pan and tilt to the target, perceive, choose (4.3.2)
         target_base = scene.workcell.world_to_base(scene.position_m(target))
         self.move("pan and tilt", aim_camera(target_base), s.speed_fraction)
         first = self.frame("selection view")
@@ -198,10 +207,18 @@ class _Trial:
         if centroid is None:
             raise TrialFailure("no detection", "the target's mask has no valid depth")
         r.timings_s["select"] = time.perf_counter() - clock
+        return chosen.class_name, centroid.point_m
+
+    def grasp(self, class_name: str, point_m: np.ndarray, predictor: GraspPredictor) -> None:
+        """Stages 1 and 2 of 4.3.3 for the chosen object of class ``class_name`` whose
+        centroid is at ``point_m`` (base frame), then the grasp's execution."""
+        scene, robot, s, r = self.scene, self.robot, self.settings, self.result
+        target = scene.target
+        r.recorded_class = class_name
         # stage 1: delta_z above the centroid, camera looking down (4.3.3)
         clock = time.perf_counter()
         self.stage("stage 1")
-        q_look = look_down_ik(centroid.point_m, s.delta_z_m, s.look_down_tilt_rad,
+        q_look = look_down_ik(point_m, s.delta_z_m, s.look_down_tilt_rad,
                               robot.joint_state().q_rad)
         self.move("to delta_z above the target", q_look, s.speed_fraction)
         view = self.frame("look-down view")
@@ -213,11 +230,11 @@ class _Trial:
         truth = self.truth(view)
         candidates = predictor(view, truth)
         camera = robot.camera_pose()
-        candidate = reidentify(candidates, chosen.class_name, project(centroid.point_m, camera))
+        candidate = reidentify(candidates, class_name, project(point_m, camera))
         r.timings_s["predict"] = time.perf_counter() - clock
         if candidate is None:
             raise TrialFailure("no detection", f"{predictor.name} finds no "
-                                               f"{chosen.class_name!r} in the look-down view")
+                                               f"{class_name!r} in the look-down view")
         if candidate.grasp is None:
             raise TrialFailure("no grasp", f"{predictor.name} gives the target no rectangle")
         r.grasp = np.asarray(candidate.grasp, dtype=float)
@@ -350,11 +367,75 @@ def run_trial(scene: GraspScene, perception: Perception, predictor: GraspPredict
     -------
     TrialResult
     """
+    return _run(scene, settings, record_views, rng, lambda t: t.run(perception, predictor))
+
+
+def run_grasp(scene: GraspScene, class_name: str, point_m: np.ndarray,
+              predictor: GraspPredictor, settings: TrialSettings | None = None,
+              record_views: bool = False, rng: np.random.Generator | None = None
+              ) -> TrialResult:
+    """Grasp the object a user chose, from where the arm stands: stages 1 and 2 of 4.3.3
+    and the execution, as in :func:`run_trial` without its selection step.
+
+    Parameters
+    ----------
+    scene : GraspScene
+        The table, the objects, the target (the object the user wants, for scoring) and the
+        robot.
+    class_name : str
+        The chosen object's class as the detector reported it (re-identification, 4.3.3).
+    point_m : array (3,)
+        Its centroid's 3-D point in the base frame (eqs. 4.3-4.4), in metres.
+    predictor : GraspPredictor
+        Stage 2's grasp rectangles.
+    settings, record_views, rng
+        As for :func:`run_trial`.
+
+    Returns
+    -------
+    TrialResult
+        ``stage`` starts at ``"stage 1"``; the failures are those of :func:`run_trial`.
+    """
+    point = np.asarray(point_m, dtype=float)
+    return _run(scene, settings, record_views, rng,
+                lambda t: t.grasp(class_name, point, predictor))
+
+
+def run_execution(scene: GraspScene, configuration: GripperConfiguration,
+                  settings: TrialSettings | None = None, record_views: bool = False,
+                  rng: np.random.Generator | None = None) -> TrialResult:
+    """Execute a gripper configuration from where the arm stands: open, pre-grasp pose,
+    straight approach, close, lift and hold (4.3.3), scored as :func:`run_trial` scores it.
+
+    Parameters
+    ----------
+    scene : GraspScene
+        The table, the objects, the target and the robot.
+    configuration : GripperConfiguration
+        Where and how to grasp (:func:`~system.grasping.gripper.gripper_configuration`).
+    settings, record_views, rng
+        As for :func:`run_trial`.
+
+    Returns
+    -------
+    TrialResult
+    """
+    def body(trial: _Trial) -> None:
+        trial.result.configuration = configuration
+        trial.stage("approach")
+        trial.execute(configuration)
+
+    return _run(scene, settings, record_views, rng, body)
+
+
+def _run(scene: GraspScene, settings: TrialSettings | None, record_views: bool,
+         rng: np.random.Generator | None, body: Callable[[_Trial], None]) -> TrialResult:
+    """Run ``body`` on a new trial state, turning the expected failures into its reason."""
     trial = _Trial(scene, settings or TrialSettings(), record_views,
                    rng if rng is not None else np.random.default_rng(0))
     start = time.perf_counter()
     try:
-        trial.run(perception, predictor)
+        body(trial)
     except TrialFailure as failure:
         trial.result.reason, trial.result.detail = failure.reason, failure.detail
     except RobotError as err:
