@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Protocol
 
 import mne
@@ -19,7 +20,11 @@ from eegnets.preprocessing import BandpassSpec, preprocess_raw
 
 
 class RecordingSource(Protocol):
-    """Anything that lists subjects and loads a subject's sessions as ``Raw`` objects."""
+    """Anything that lists subjects and loads a subject's recordings as ``Raw`` objects.
+
+    Each ``Raw`` is one session unless the source also has ``session_names(subject)``: the
+    session of each ``Raw`` of ``load(subject)``, in the same order (``None``: one session
+    per ``Raw``), so that several files of one session form one split unit."""
 
     @property
     def subjects(self) -> list[int]: ...
@@ -83,7 +88,9 @@ class Paradigm:
 @dataclass
 class SubjectEpochs:
     """All epochs of one subject: ``X`` (n, C, T) in volts, ``y`` (n,) class indices,
-    ``session`` (n,) 1-based session of each epoch, in recording order.
+    ``session`` (n,) 1-based session of each epoch, in recording order; a session is one
+    unit of the ``session`` split and may hold several files. ``session_labels[k - 1]``
+    names session ``k`` for messages (its file, or its name and files); empty: "session k".
 
     For the cross-subject protocol (``evaluation_units``) the epochs of several subjects are
     pooled: ``trial_subject`` (n,) names each epoch's subject and ``subject`` is the one held
@@ -98,9 +105,16 @@ class SubjectEpochs:
     subject: int
     info: dict = field(default_factory=dict)
     trial_subject: np.ndarray | None = None
+    session_labels: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.y)
+
+    def session_label(self, session: int) -> str:
+        """The name of 1-based ``session`` in messages and tables."""
+        if 1 <= session <= len(self.session_labels):
+            return self.session_labels[session - 1]
+        return f"session {session}"
 
 
 def recording_label(raw: mne.io.BaseRaw, fallback: str) -> str:
@@ -163,23 +177,42 @@ def epochs_from_raw(raw: mne.io.BaseRaw, paradigm: Paradigm, label: str
     return epochs.get_data(copy=False).astype(np.float32), y
 
 
+def _session_names(source: RecordingSource, subject: int, n_raws: int) -> list[str] | None:
+    """The session of each of the ``n_raws`` recordings, if ``source`` groups them."""
+    names = getattr(source, "session_names", None)
+    names = names(subject) if callable(names) else None
+    if names is not None and len(names) != n_raws:
+        raise ValueError(f"subject {subject}: the source names {len(names)} sessions for "
+                         f"{n_raws} recordings")
+    return None if names is None else [str(n) for n in names]
+
+
 def load_subject_epochs(source: RecordingSource, subject: int,
                         paradigm: Paradigm) -> SubjectEpochs:
-    """Load, check, preprocess and epoch every session of ``subject``."""
+    """Load, check, preprocess and epoch every recording of ``subject``; recordings the
+    source puts in one session (``RecordingSource``) share a session number."""
+    raws = source.load(subject)
+    names = _session_names(source, subject, len(raws))
     xs, ys, sessions = [], [], []
-    for session, raw in enumerate(source.load(subject), start=1):
-        label = recording_label(raw, f"subject {subject} session {session}")
+    files: dict[str, list[str]] = {}  # session name -> its recordings, in recording order
+    for index, raw in enumerate(raws, start=1):
+        label = recording_label(raw, f"subject {subject} session {index}")
         x, y = epochs_from_raw(raw, paradigm, label)
+        key = names[index - 1] if names else str(index)
+        files.setdefault(key, []).append(recording_label(raw, f"session {key}"))
         xs.append(x)
         ys.append(y)
-        sessions.append(np.full(len(y), session))
+        sessions.append(np.full(len(y), list(files).index(key) + 1))
     y = np.concatenate(ys)
     absent = [c for i, c in enumerate(paradigm.classes) if not np.any(y == i)]
     if absent:
         raise ValueError(f"subject {subject}: no epochs of class(es) {absent} in any session")
+    labels = [paths[0] if len(paths) == 1 else
+              f"session {key} ({', '.join(Path(p).name for p in paths)})"
+              for key, paths in files.items()]
     return SubjectEpochs(X=np.concatenate(xs), y=y, session=np.concatenate(sessions),
                          ch_names=list(paradigm.picks), class_names=list(paradigm.classes),
-                         sfreq=paradigm.sfreq, subject=subject)
+                         sfreq=paradigm.sfreq, subject=subject, session_labels=labels)
 
 
 def evaluation_units(epochs: Sequence[SubjectEpochs], protocol: str) -> list[SubjectEpochs]:

@@ -6,7 +6,10 @@ A description says where each subject's files are (a path pattern with ``{subjec
 code (PhysioNet EEGMMIDB: ``T1`` is the left fist in runs 4/8/12 but both fists in runs
 6/10/14), how channel labels map to 10-20 names (``C3..`` -> ``C3``, ``EEG-0`` -> ``FC3``)
 and which channels are not EEG (EOG channels must stay out of the common average reference).
-Each file is one unit of the ``session`` split protocol. The paradigm (``epochs.Paradigm``)
+Each file is one unit of the ``session`` split protocol unless ``sessions`` groups files into
+sessions: a unit must hold every scored class, and EEGMMIDB records left/right and feet in
+separate files, so its description pairs each left/right run with the feet run recorded
+next to it (``splits.check_units``). The paradigm (``epochs.Paradigm``)
 then maps event names to classes, picks channels and resamples, as for synthetic data.
 """
 
@@ -66,6 +69,25 @@ def _relabel_from_file(raw: mne.io.BaseRaw, path: Path, placeholder: str,
                                         descriptions, orig_time=raw.annotations.orig_time))
 
 
+def _session_of_run(runs: Sequence[int | str],
+                    sessions: Mapping[str, Sequence[int | str]]) -> dict[str, str]:
+    """Run (as a string) -> session name, for the runs in ``runs``; a run in two sessions or
+    in none is an error naming it."""
+    session_of: dict[str, str] = {}
+    for name, members in sessions.items():
+        for run in members:
+            if str(run) in session_of:
+                raise ValueError(f"data.source.sessions: run {run} is in sessions "
+                                 f"{session_of[str(run)]!r} and {name!r}; give it one")
+            session_of[str(run)] = str(name)
+    alone = [r for r in runs if str(r) not in session_of]
+    if alone:
+        raise ValueError(f"data.source.sessions puts run(s) {alone} of data.source.runs "
+                         f"{list(runs)} in no session ({dict(sessions)}); add them to one, "
+                         "or set data.source.sessions=null for one session per file")
+    return {str(r): session_of[str(r)] for r in runs}
+
+
 class RecordingFiles:
     """Subjects' recordings in files under ``root``.
 
@@ -78,6 +100,10 @@ class RecordingFiles:
     ``labels``: for files whose cues carry no class (BCI Competition IV 2a evaluation
     sessions), ``{"pattern": ..., "placeholder": "783", "names": {1: "left", ...},
     "runs": ["E"]}`` reads the true labels from a file per subject and run.
+    ``sessions``: session name -> its runs (``{"1": [4, 6], "2": [8, 10]}``); the files of
+    one session form one unit of the ``session`` split. ``runs`` selects the files read and
+    ``sessions`` groups them: each run must be in exactly one session, and runs of a session
+    that ``runs`` leaves out are not read. ``None``: every file is its own session.
     """
 
     def __init__(self, root: str | Path, pattern: str, runs: Sequence[int | str],
@@ -85,7 +111,8 @@ class RecordingFiles:
                  events: Mapping[str, Mapping[str, str]] | None = None,
                  channel_aliases: Mapping[str, str] | None = None,
                  strip_channel_chars: str = "", channel_types: Mapping[str, str] | None = None,
-                 labels: Mapping | None = None) -> None:
+                 labels: Mapping | None = None,
+                 sessions: Mapping[str, Sequence[int | str]] | None = None) -> None:
         self.root = Path(root)
         if not self.root.is_dir():
             raise FileNotFoundError(f"data root {self.root} is not a folder; pass the dataset's "
@@ -103,10 +130,18 @@ class RecordingFiles:
         self.strip_channel_chars = strip_channel_chars
         self.channel_types = dict(channel_types or {})
         self.labels = dict(labels) if labels else None
+        self._session_of = _session_of_run(self.runs, sessions) if sessions else None
 
     @property
     def subjects(self) -> list[int]:
         return list(self._subjects)
+
+    def session_names(self, subject: int) -> list[str] | None:
+        """The session of each file of ``load(subject)``, in order; ``None`` without
+        ``sessions`` (one session per file)."""
+        if self._session_of is None:
+            return None
+        return [self._session_of[str(run)] for run in self.runs]
 
     def path(self, subject: int, run: int | str) -> Path:
         return self.root / self.pattern.format(subject=subject, run=run)

@@ -8,14 +8,30 @@
 the fold is fixed by the held-out subject, so run ``r`` only changes the seed.
 The validation set (for the best checkpoint) is a stratified share of the training part, so
 under ``loso`` it comes from the training subjects only.
+
+Every scored class must be in every held-out unit and in its training part, or CA and kappa
+of that unit measure a different task (a unit holding only ``feet`` trials scores 100 % for a
+decoder that always says ``feet``). ``check_units`` checks this before any training;
+``resolve_protocol`` turns a failure into an error, or on request into stratified folds.
+``runs: null`` (``resolve_runs``) gives one run per held-out unit.
 """
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
+
 import numpy as np
 from sklearn.model_selection import StratifiedKFold, train_test_split
 
+from eegnets.epochs import SubjectEpochs
+
 PROTOCOLS = ("session", "kfold", "loso")
+ON_MISSING_CLASS = ("error", "stratified")
+
+
+class MissingClassError(ValueError):
+    """A held-out unit (or the training part beside it) has no trials of a scored class."""
 
 
 def train_test_indices(y: np.ndarray, session: np.ndarray, protocol: str, run: int,
@@ -67,3 +83,81 @@ def split_validation(train: np.ndarray, y: np.ndarray, fraction: float, seed: in
                          "data.split.val_fraction")
     fit, val = train_test_split(train, test_size=fraction, stratify=y[train], random_state=seed)
     return np.sort(fit), np.sort(val)
+
+
+def held_out_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5) -> list[str]:
+    """Labels of the units that runs hold out in turn (run ``r`` tests unit ``r mod n``):
+    the sessions (``SubjectEpochs.session_label``), the ``n_folds`` folds, or under ``loso``
+    the one held-out subject."""
+    if protocol == "session":
+        return [epochs.session_label(int(s)) for s in np.unique(epochs.session)]
+    if protocol == "kfold":
+        return [f"fold {k + 1} of {n_folds}" for k in range(n_folds)]
+    if protocol == "loso":
+        return [f"subject {epochs.subject}"]
+    raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
+
+
+def check_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5, seed: int = 0) -> None:
+    """Raise ``MissingClassError`` unless every held-out unit of ``protocol`` and its training
+    part hold trials of every class of ``epochs.class_names``; the message names the subject,
+    each failing unit (session label with its files, or fold) and the missing classes.
+    (Stratified folds hold every class whatever their ``seed`` once each class has at least
+    ``n_folds`` trials.)"""
+    problems = []
+    for run, label in enumerate(held_out_units(epochs, protocol, n_folds)):
+        with warnings.catch_warnings():  # too few trials for n_folds: reported below instead
+            warnings.filterwarnings("ignore", ".*least populated class.*")
+            train, test = train_test_indices(
+                epochs.y, epochs.session, protocol, run, n_folds=n_folds, seed=seed,
+                trial_subject=epochs.trial_subject, held_out=epochs.subject)
+        for part, idx in (("test", test), ("training", train)):
+            present = np.bincount(epochs.y[idx], minlength=len(epochs.class_names))
+            missing = [c for c, n in zip(epochs.class_names, present, strict=True) if n == 0]
+            if missing:
+                held = {c: int(n) for c, n in zip(epochs.class_names, present, strict=True) if n}
+                problems.append(f"{label}: the {part} part has no {missing} trials "
+                                f"(it has {held})")
+    if problems:
+        raise MissingClassError(
+            f"subject {epochs.subject}, protocol {protocol!r}: every scored class must be in "
+            "every held-out unit and in its training part; " + "; ".join(problems) + ". Group "
+            "the files into sessions that hold every class (data.source.sessions), use "
+            "data.split.protocol=kfold, or set data.split.on_missing_class=stratified")
+
+
+def resolve_protocol(epochs: SubjectEpochs, protocol: str, n_folds: int = 5,
+                     on_missing_class: str = "error", seed: int = 0) -> str:
+    """The protocol ``epochs`` are evaluated with: ``protocol`` once ``check_units`` passes.
+    If a ``session`` unit lacks a class, ``on_missing_class="error"`` raises the
+    ``MissingClassError``; ``"stratified"`` warns (naming the units) and returns ``"kfold"``
+    (stratified ``n_folds``-fold), which must pass the check in turn."""
+    if on_missing_class not in ON_MISSING_CLASS:
+        raise ValueError(f"data.split.on_missing_class must be one of {ON_MISSING_CLASS}, got "
+                         f"{on_missing_class!r}")
+    try:
+        check_units(epochs, protocol, n_folds, seed)
+    except MissingClassError as err:
+        if on_missing_class == "error" or protocol != "session":
+            raise
+        warnings.warn(f"{err}. Falling back to stratified {n_folds}-fold for subject "
+                      f"{epochs.subject} (data.split.on_missing_class=stratified)",
+                      UserWarning, stacklevel=2)
+        check_units(epochs, "kfold", n_folds, seed)
+        return "kfold"
+    return protocol
+
+
+def resolve_runs(runs: int | None, units: Sequence[str], subject: int) -> int:
+    """Runs for one subject: ``runs``, or with ``None`` one per held-out unit in ``units``.
+    Fewer runs than units leave units untested, which is warned about (naming them)."""
+    if runs is None:
+        return len(units)
+    if int(runs) != runs or runs < 1:
+        raise ValueError(f"runs must be a positive integer or null (one run per held-out "
+                         f"unit), got {runs!r}")
+    if runs < len(units):
+        warnings.warn(f"subject {subject}: runs={runs} tests {runs} of its {len(units)} held-out "
+                      f"units; {list(units[runs:])} are never tested (runs=null tests each "
+                      "once)", UserWarning, stacklevel=2)
+    return int(runs)

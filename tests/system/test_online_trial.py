@@ -179,3 +179,74 @@ def test_demo_records_a_video(runs, tmp_path):
     n_frames = sum(1 for _ in reader)
     assert meta["size"][0] >= 480 and n_frames >= len(list((tmp_path / "frames").glob("*.png")))
     assert (tmp_path / "trial.jsonl").is_file() and "demo trial" in outputs.printed
+
+
+class _FlakyLink:
+    """A direct link whose stream drops once (or for good) at the second locating window."""
+
+    def __init__(self, inner, lost: bool) -> None:
+        self.inner, self.lost, self.calls = inner, lost, 0
+        self.ch_names, self.sfreq = inner.ch_names, inner.sfreq
+
+    def locating(self, view, imagery_s, duration_s):
+        self.calls += 1
+        if self.calls == 2 or (self.lost and self.calls > 2):
+            raise StreamInterrupted(2.0, lost=self.lost)
+        return self.inner.locating(view, imagery_s, duration_s)
+
+    def selecting(self, view, flashes, lead_s, duration_s):
+        return self.inner.selecting(view, flashes, lead_s, duration_s)
+
+    def idle(self, duration_s):
+        return self.inner.idle(duration_s)
+
+
+@pytest.mark.parametrize("lost", [False, True])
+def test_a_stream_gap_holds_the_arm_and_a_lost_stream_fails_the_trial(kit, lost):
+    from system.online.direct import DirectLink
+    scene = generated_scene("single", "cube", 0, key=(1, 1))
+    views, q_during = [], []
+    try:
+        link = _FlakyLink(DirectLink(kit.user, scene.target), lost)
+        mi, p300 = kit.decoders()
+
+        def on_view(state):
+            views.append(state)
+            if state["phase"] == "paused":
+                q_during.append(scene.robot.joint_state().q_rad.copy())
+
+        record, log, _ = run_online_trial(
+            scene, link, mi, p300, SimulatorTruth(), GroundTruthRectangles(), subject=1,
+            trial=1, settings=kit.settings, rng=np.random.default_rng(1), on_view=on_view)
+        q_end = scene.robot.joint_state().q_rad
+    finally:
+        scene.close()
+    gaps = log.of_kind("stream")
+    assert gaps and gaps[0]["state"] == ("lost" if lost else "interrupted")
+    assert any("EEG stream lost" in v.get("message", "") for v in views)
+    if lost:
+        assert not record.success and record.reason == "EEG stream lost"
+        assert np.allclose(q_during[-1], q_end)  # nothing moved after the loss
+    else:
+        assert record.reason != "EEG stream lost"  # the task went on
+        assert link.calls >= 3 and record.windows >= 2
+
+
+def test_a_replayed_recording_is_decoded_on_moving_windows(runs, kit, tmp_path):
+    import argparse
+
+    from system.online.replay import replay_decode
+    raw = kit.mi_source.load(1)[0].crop(0.0, 20.0)
+    path = tmp_path / "sub-01_raw.fif"
+    raw.save(path, verbose="error")
+    ckpt = next((runs[0] / "checkpoints").glob("sub-01_run-*.ckpt"))
+    out = replay_decode(argparse.Namespace(recording=path, decoder=ckpt, seconds=5.0,
+                                           step_s=0.5, min_probability=0.4))
+    rows = out.tables["decisions.csv"]
+    assert len(rows) >= 3  # first window after ~2.5 s, then one per 0.5 s
+    assert all(r["label"] in ("left", "right", "feet", "rest", "unsure") for r in rows)
+    assert all(b["t_s"] - a["t_s"] == pytest.approx(0.5, abs=0.02)
+               for a, b in zip(rows, rows[1:], strict=False))
+    with pytest.raises(FileNotFoundError):
+        replay_decode(argparse.Namespace(recording=tmp_path / "missing.fif", decoder=ckpt,
+                                         seconds=1.0, step_s=0.5, min_probability=0.4))

@@ -30,7 +30,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import mne
 import numpy as np
@@ -84,6 +84,20 @@ def _open_inlet(sinfo: Any, name: str, max_buffered_s: float, timeout_s: float,
     except TimeoutError as error:
         raise StreamLost(f"LSL stream {name!r} did not answer within {timeout_s:g} s") from error
     return inlet
+
+
+class ClosesOnExit:
+    """Context-manager protocol for objects with a ``close()``: ``with`` returns the object
+    and closes it on exit."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
 
 
 class EEGOutlet:
@@ -224,7 +238,7 @@ class EEGOutlet:
             self._outlet.push_chunk(chunk, timestamp=stamps[keep])
 
 
-class EEGInlet:
+class EEGInlet(ClosesOnExit):
     """Reads the EEG stream ``name``: the channels ``ch_names`` at ``sfreq``, each sample once.
 
     Parameters
@@ -385,14 +399,8 @@ class EEGInlet:
         if inlet is not None:
             inlet.close_stream()
 
-    def __enter__(self) -> EEGInlet:
-        return self
 
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
-
-
-class MarkerOutlet:
+class MarkerOutlet(ClosesOnExit):
     """An irregular-rate text stream carrying :func:`~system.online.messages.encode` texts.
 
     Parameters
@@ -431,14 +439,8 @@ class MarkerOutlet:
         """Remove the stream (idempotent)."""
         self._outlet = None
 
-    def __enter__(self) -> MarkerOutlet:
-        return self
 
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
-
-
-class MarkerInlet:
+class MarkerInlet(ClosesOnExit):
     """Receives the messages of the marker stream ``name``, decoded and checked.
 
     Parameters
@@ -503,12 +505,6 @@ class MarkerInlet:
         inlet, self._inlet = self._inlet, None
         if inlet is not None:
             inlet.close_stream()
-
-    def __enter__(self) -> MarkerInlet:
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
 
 def replay(raw_path_or_raw: str | Path | mne.io.BaseRaw, name: str, chunk_size: int = 10,

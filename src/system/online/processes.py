@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
+from system.online.lsl_io import ClosesOnExit
+
 
 @dataclass(frozen=True)
 class StreamNames:
@@ -48,7 +50,7 @@ def _serve_user(mi_run: str, p300_run: str, subject: int, seed: int, target_body
         streamer.close()
 
 
-class UserProcess:
+class UserProcess(ClosesOnExit):
     """A running user process; :meth:`close` stops it (also a context manager)."""
 
     def __init__(self, process: BaseProcess, stop: mp.synchronize.Event,
@@ -61,12 +63,6 @@ class UserProcess:
         if self.process.is_alive():
             self.process.terminate()
             self.process.join(timeout_s)
-
-    def __enter__(self) -> UserProcess:
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
 
 def start_user_process(mi_run: str | os.PathLike[str], p300_run: str | os.PathLike[str],

@@ -28,7 +28,14 @@ import numpy as np
 from mne_lsl.lsl import local_clock
 
 from system.online.direct import DirectLink
-from system.online.lsl_io import EEGInlet, EEGOutlet, MarkerInlet, MarkerOutlet, StreamLost
+from system.online.lsl_io import (
+    ClosesOnExit,
+    EEGInlet,
+    EEGOutlet,
+    MarkerInlet,
+    MarkerOutlet,
+    StreamLost,
+)
 from system.online.selection import Flash
 from system.online.session import StreamInterrupted
 from system.online.user import SimulatedUser
@@ -41,7 +48,7 @@ def _view_from_json(context: dict) -> dict:
     return {**context, "visible": {int(k): v for k, v in context["visible"].items()}}
 
 
-class UserStreamer:
+class UserStreamer(ClosesOnExit):
     """The simulated user as an LSL EEG stream answering the system's requests.
 
     Parameters
@@ -118,7 +125,7 @@ class UserStreamer:
         self.outlet.close()
 
 
-class StreamedLink:
+class StreamedLink(ClosesOnExit):
     """The system's EEG link over LSL (see the module docstring).
 
     Parameters
