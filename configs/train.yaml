@@ -13,6 +13,6 @@ defaults:
 runner: eegnets.training.run_experiment  # what train.py calls with (cfg, output_dir)
 experiment_name: ???  # set by the experiment file; names the output folder
 seed: 0              # base seed; each (subject, run) fit uses seed + 1000*subject + run
-runs: 5              # evaluation runs per subject: held-out sessions (4:1) or folds
+runs: null           # runs per subject; null: one per held-out unit (session or fold; 1 under loso)
 num_threads: 2       # torch intra-op threads (this project's CPU machines have 2 cores)
 reference: null      # the thesis' values, shown beside ours (set by experiments)

@@ -57,11 +57,16 @@ def test_experiment_instantiates(experiment, compose_train, tmp_path):
                     }[type(projection)](projection)
     net = EEGCNN(n_components, len(paradigm.classes), paradigm.n_times,
                  **OmegaConf.to_container(cfg.model.net))
-    assert net.n_outputs == (3 if paradigm.name == "mi" else 2)
+    # every class the synthetic source generates is a scored class of the paradigm
+    generated = set(source.classes) if paradigm.name == "mi" else {"target", "nontarget"}
+    assert set(paradigm.classes) == generated and net.n_outputs == len(generated)
     trainer = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
     assert trainer.max_epochs == cfg.trainer.max_epochs
     assert instantiate(cfg.logger, name="x").save_dir.startswith(str(tmp_path))
-    assert cfg.reference.ca > 0      # the thesis' value to stand beside ours
+    if experiment == "mi_online":  # 4 classes with rest: the thesis has no such row
+        assert cfg.reference is None
+    else:
+        assert cfg.reference.ca > 0      # the thesis' value to stand beside ours
 
 
 @pytest.mark.parametrize(("trainer", "expected"), [("gpu", {"accelerator": "gpu"}),

@@ -58,6 +58,7 @@ split:
   protocol: session  # each file is a "session": run r tests on file r mod n_files; or kfold, loso
   n_folds: 5
   val_fraction: 0.2
+  on_missing_class: error  # a held-out unit without a class: error | stratified (k-fold, warned)
 batch_size: 32
 num_workers: 0
 reject_threshold: 0.5  # "no MI" unless a class probability exceeds 0.5 (4.3.1.3)

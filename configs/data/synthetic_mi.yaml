@@ -21,6 +21,7 @@ split:
                      # one subject out: each subject tested once, runs are then seeds)
   n_folds: 5
   val_fraction: 0.2  # share of the training trials used to pick the best checkpoint
+  on_missing_class: error  # a held-out unit without a class: error | stratified (k-fold, warned)
 batch_size: 32
 num_workers: 0
 reject_threshold: 0.5  # "no MI" unless a class probability exceeds 0.5 (4.3.1.3)

@@ -21,6 +21,7 @@ split:
   protocol: session  # session | kfold | loso (leave one subject out; runs are then seeds)
   n_folds: 5
   val_fraction: 0.2
+  on_missing_class: error  # a held-out unit without a class: error | stratified (k-fold, warned)
 batch_size: 64
 num_workers: 0
 reject_threshold: null

@@ -19,18 +19,24 @@ from eegnets.splits import split_validation, train_test_indices
 
 
 class EEGDataModule(L.LightningDataModule):
-    """Train / validation / test loaders of ``epochs`` for run ``run`` of ``protocol``."""
+    """Train / validation / test loaders of ``epochs`` for run ``run`` of ``protocol``.
+
+    ``seed`` draws the validation share and the batch order of this run; ``split_seed``
+    (default ``seed``) the k folds, so that every run of one experiment can share it and the
+    runs' test folds partition the trials (as the reference rows' folds do).
+    """
 
     def __init__(self, epochs: SubjectEpochs, projection: SpatialProjection,
                  protocol: str = "session", run: int = 0, n_folds: int = 5,
                  val_fraction: float = 0.2, batch_size: int = 32, seed: int = 0,
-                 num_workers: int = 0) -> None:
+                 num_workers: int = 0, split_seed: int | None = None) -> None:
         super().__init__()
         self.epochs = epochs
         self.projection = clone(projection)
         self.protocol, self.run, self.n_folds = protocol, run, n_folds
         self.val_fraction, self.batch_size, self.seed = val_fraction, batch_size, seed
         self.num_workers = num_workers
+        self.split_seed = seed if split_seed is None else split_seed
         self._is_setup = False
 
     def setup(self, stage: str | None = None) -> None:
@@ -39,7 +45,7 @@ class EEGDataModule(L.LightningDataModule):
             return
         e = self.epochs
         train, self.test_idx = train_test_indices(
-            e.y, e.session, self.protocol, self.run, n_folds=self.n_folds, seed=self.seed,
+            e.y, e.session, self.protocol, self.run, n_folds=self.n_folds, seed=self.split_seed,
             trial_subject=e.trial_subject, held_out=e.subject)
         self.fit_idx, self.val_idx = split_validation(train, e.y, self.val_fraction, self.seed)
         self.projection.fit(e.X[self.fit_idx], e.y[self.fit_idx])

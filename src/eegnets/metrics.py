@@ -10,6 +10,11 @@ the true classes; a rejected trial is a false negative of its class and a true n
 every other class. Kappa uses the
 multi-class chance agreement ``p_e = sum_k (row_k / N) (col_k / N)``, which for two classes
 is eq. 4.16 exactly; rejections count as a category of their own, as in scikit-learn.
+
+Beside these (ours, not the thesis'): balanced accuracy, the mean recall over the true
+classes, and for two-class decoders the ROC AUC of the target probability. With one target
+in five flashes (P300) a decoder that always answers "non-target" has CA 80 % but balanced
+accuracy 0.5 and AUC 0.5, so these say what CA alone cannot.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from scipy.stats import rankdata
 
 from bcirun.timing import time_calls
 
@@ -99,3 +105,45 @@ def classifier_scores(y_true: np.ndarray, y_pred: np.ndarray, n_classes: int
                       ) -> ClassifierScores:
     """Scores of predictions ``y_pred`` (``REJECTED`` allowed) against ``y_true``."""
     return scores_from_confusion(confusion_matrix(y_true, y_pred, n_classes))
+
+
+def balanced_accuracy(cm: np.ndarray) -> float:
+    """Mean over the true classes present of their recall ``cm[k, k] / row_k``, in [0, 1].
+
+    ``cm`` is (K, K) or (K, K + 1) as in ``scores_from_confusion``; a rejected trial is an
+    error of its class. For two classes this is ``(TPR + 1 - FPR) / 2`` (eqs. 4.13-4.14).
+    """
+    cm = np.asarray(cm, dtype=float)
+    k = cm.shape[0]
+    if cm.ndim != 2 or cm.shape[1] not in (k, k + 1):
+        raise ValueError(f"confusion matrix must be (K, K) or (K, K+1), got {cm.shape}")
+    row = cm.sum(axis=1)
+    if not row.any():
+        raise ValueError("empty confusion matrix")
+    present = row > 0
+    return float(np.mean(np.diag(cm[:, :k])[present] / row[present]))
+
+
+def roc_auc(y_true: np.ndarray, target_prob: np.ndarray) -> float:
+    """Area under the ROC curve of ``target_prob`` for the positive class (label 1, the
+    target of P300), in [0, 1].
+
+    The Mann-Whitney form: the probability that a random positive trial scores higher than
+    a random negative one, ties counting one half. Needs both classes in ``y_true``.
+    """
+    y_true = np.asarray(y_true)
+    score = np.asarray(target_prob, dtype=float)
+    if y_true.shape != score.shape or y_true.ndim != 1:
+        raise ValueError(f"y_true {y_true.shape} and target_prob {score.shape} must be equal "
+                         "1-D shapes")
+    if not np.isin(y_true, (0, 1)).all():
+        raise ValueError("y_true must hold 0 (negative) and 1 (positive) labels only")
+    if not np.isfinite(score).all():
+        raise ValueError("target_prob has non-finite values")
+    n_pos = int(y_true.sum())
+    n_neg = y_true.size - n_pos
+    if n_pos == 0 or n_neg == 0:
+        raise ValueError(f"AUC needs both classes; y_true has {n_pos} positive and {n_neg} "
+                         "negative trials")
+    ranks = rankdata(score)                     # average ranks for ties
+    return float((ranks[y_true == 1].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))

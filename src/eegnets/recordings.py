@@ -69,8 +69,8 @@ def _relabel_from_file(raw: mne.io.BaseRaw, path: Path, placeholder: str,
                                         descriptions, orig_time=raw.annotations.orig_time))
 
 
-def _session_of_run(runs: Sequence[int | str],
-                    sessions: Mapping[str, Sequence[int | str]]) -> dict[str, str]:
+def session_of_run(runs: Sequence[int | str],
+                   sessions: Mapping[str, Sequence[int | str]]) -> dict[str, str]:
     """Run (as a string) -> session name, for the runs in ``runs``; a run in two sessions or
     in none is an error naming it."""
     session_of: dict[str, str] = {}
@@ -130,7 +130,7 @@ class RecordingFiles:
         self.strip_channel_chars = strip_channel_chars
         self.channel_types = dict(channel_types or {})
         self.labels = dict(labels) if labels else None
-        self._session_of = _session_of_run(self.runs, sessions) if sessions else None
+        self._session_of = session_of_run(self.runs, sessions) if sessions else None
 
     @property
     def subjects(self) -> list[int]:

@@ -25,17 +25,26 @@ METRICS: tuple[tuple[str, str, str], ...] = (
 
 def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
     """Per-subject mean and std over runs of each metric, plus an ``Avg`` row (mean of the
-    subject means, std across subjects)."""
+    subject means, std across subjects). Where the rows carry ``n_test`` (test trials of
+    the run's held-out unit), ``n_test_runs`` lists them per run ("45/45/44") and
+    ``n_test`` is their mean, so that a table shows what each score was measured on."""
     subjects = sorted({r["subject"] for r in rows})
+    counted = bool(rows) and all("n_test" in r for r in rows)
     out = []
     for s in subjects:
         runs = [r for r in rows if r["subject"] == s]
         entry: dict = {"subject": s, "n_runs": len(runs)}
+        if counted:
+            entry["n_test"] = float(np.mean([r["n_test"] for r in runs]))
+            entry["n_test_runs"] = "/".join(str(int(r["n_test"])) for r in runs)
         for key, _, _ in METRICS:
             vals = np.array([r[key] for r in runs], dtype=float)
             entry[key], entry[f"{key}_std"] = float(vals.mean()), float(vals.std())
         out.append(entry)
     avg: dict = {"subject": "Avg", "n_runs": len(rows)}
+    if counted:
+        avg["n_test"] = float(np.mean([e["n_test"] for e in out]))
+        avg["n_test_runs"] = ""
     for key, _, _ in METRICS:
         vals = np.array([e[key] for e in out])
         avg[key], avg[f"{key}_std"] = float(vals.mean()), float(vals.std())
@@ -45,7 +54,9 @@ def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
 def subject_table_markdown(summary: Sequence[Mapping], title: str,
                            reference: Mapping | None = None) -> str:
     """Table 4.2 layout: a row per metric, a column per subject, ``Avg``, and optionally the
-    thesis' average as a reference column. CA carries ``(± std over runs)``."""
+    thesis' average as a reference column. CA carries ``(± std over runs)``. A last row
+    gives the test trials of each run's held-out unit (``Avg``: mean per run), where the
+    summary has them."""
     header = ["Metric", *[f"Sub {e['subject']}" if e["subject"] != "Avg" else "Avg"
                           for e in summary]]
     if reference:
@@ -62,6 +73,9 @@ def subject_table_markdown(summary: Sequence[Mapping], title: str,
             ref = reference.get(key)
             cells.append("–" if ref is None else fmt.format(ref))
         rows.append(cells)
+    if all("n_test" in e for e in summary):
+        rows.append(["Test trials/run", *[e["n_test_runs"] or f"{e['n_test']:.1f}"
+                                          for e in summary], *(["–"] if reference else [])])
     return f"**{title}**\n\n{markdown_table(header, rows)}\n"
 
 

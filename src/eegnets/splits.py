@@ -31,7 +31,19 @@ ON_MISSING_CLASS = ("error", "stratified")
 
 
 class MissingClassError(ValueError):
-    """A held-out unit (or the training part beside it) has no trials of a scored class."""
+    """A held-out unit (or the training part beside it) has no trials of a scored class.
+
+    Parameters
+    ----------
+    message : str
+        The whole message: subject, protocol, every failing unit and the fixes.
+    problems : list of str
+        One line per failing unit and part ("S001R06.edf: the test part has no ...").
+    """
+
+    def __init__(self, message: str, problems: Sequence[str]) -> None:
+        super().__init__(message)
+        self.problems = list(problems)
 
 
 def train_test_indices(y: np.ndarray, session: np.ndarray, protocol: str, run: int,
@@ -86,9 +98,23 @@ def split_validation(train: np.ndarray, y: np.ndarray, fraction: float, seed: in
 
 
 def held_out_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5) -> list[str]:
-    """Labels of the units that runs hold out in turn (run ``r`` tests unit ``r mod n``):
-    the sessions (``SubjectEpochs.session_label``), the ``n_folds`` folds, or under ``loso``
-    the one held-out subject."""
+    """Labels of the units that the runs of ``protocol`` hold out in turn.
+
+    Parameters
+    ----------
+    epochs : SubjectEpochs
+        One subject's epochs (or, for ``loso``, the pooled epochs with ``subject`` held out).
+    protocol : {"session", "kfold", "loso"}
+        The evaluation protocol.
+    n_folds : int
+        Folds of ``kfold``.
+
+    Returns
+    -------
+    list of str
+        Run ``r`` tests unit ``r mod len``: the sessions (``SubjectEpochs.session_label``),
+        ``"fold k of n"``, or under ``loso`` the one held-out subject.
+    """
     if protocol == "session":
         return [epochs.session_label(int(s)) for s in np.unique(epochs.session)]
     if protocol == "kfold":
@@ -99,11 +125,29 @@ def held_out_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5) -> li
 
 
 def check_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5, seed: int = 0) -> None:
-    """Raise ``MissingClassError`` unless every held-out unit of ``protocol`` and its training
-    part hold trials of every class of ``epochs.class_names``; the message names the subject,
-    each failing unit (session label with its files, or fold) and the missing classes.
-    (Stratified folds hold every class whatever their ``seed`` once each class has at least
-    ``n_folds`` trials.)"""
+    """Check that every held-out unit of ``protocol`` and its training part hold trials of
+    every class of ``epochs.class_names``.
+
+    Stratified folds hold every class whatever their ``seed`` once each class has at least
+    ``n_folds`` trials, so one seed checks the folds of every run.
+
+    Parameters
+    ----------
+    epochs : SubjectEpochs
+        One subject's epochs (pooled for ``loso``).
+    protocol : {"session", "kfold", "loso"}
+        The evaluation protocol.
+    n_folds : int
+        Folds of ``kfold``.
+    seed : int
+        Shuffling seed of the folds.
+
+    Raises
+    ------
+    MissingClassError
+        Naming the subject, each failing unit (its file, or session and files, or fold), the
+        part (test or training), the missing classes and the classes it has.
+    """
     problems = []
     for run, label in enumerate(held_out_units(epochs, protocol, n_folds)):
         with warnings.catch_warnings():  # too few trials for n_folds: reported below instead
@@ -123,15 +167,38 @@ def check_units(epochs: SubjectEpochs, protocol: str, n_folds: int = 5, seed: in
             f"subject {epochs.subject}, protocol {protocol!r}: every scored class must be in "
             "every held-out unit and in its training part; " + "; ".join(problems) + ". Group "
             "the files into sessions that hold every class (data.source.sessions), use "
-            "data.split.protocol=kfold, or set data.split.on_missing_class=stratified")
+            "data.split.protocol=kfold, or set data.split.on_missing_class=stratified",
+            problems)
 
 
 def resolve_protocol(epochs: SubjectEpochs, protocol: str, n_folds: int = 5,
                      on_missing_class: str = "error", seed: int = 0) -> str:
-    """The protocol ``epochs`` are evaluated with: ``protocol`` once ``check_units`` passes.
-    If a ``session`` unit lacks a class, ``on_missing_class="error"`` raises the
-    ``MissingClassError``; ``"stratified"`` warns (naming the units) and returns ``"kfold"``
-    (stratified ``n_folds``-fold), which must pass the check in turn."""
+    """The protocol ``epochs`` are evaluated with, checked by ``check_units``.
+
+    Parameters
+    ----------
+    epochs : SubjectEpochs
+        One subject's epochs (pooled for ``loso``).
+    protocol : {"session", "kfold", "loso"}
+        The configured protocol (``data.split.protocol``).
+    n_folds : int
+        Folds of ``kfold`` and of the fall-back.
+    on_missing_class : {"error", "stratified"}
+        What a ``session`` unit without a class does: raise, or warn (naming the units) and
+        fall back to stratified ``n_folds``-fold, which must pass the check in turn.
+    seed : int
+        Shuffling seed of the folds.
+
+    Returns
+    -------
+    str
+        ``protocol``, or ``"kfold"`` after a fall-back.
+
+    Raises
+    ------
+    MissingClassError
+        Under ``"error"``, for ``kfold`` and ``loso``, or when the fall-back fails too.
+    """
     if on_missing_class not in ON_MISSING_CLASS:
         raise ValueError(f"data.split.on_missing_class must be one of {ON_MISSING_CLASS}, got "
                          f"{on_missing_class!r}")
@@ -140,17 +207,32 @@ def resolve_protocol(epochs: SubjectEpochs, protocol: str, n_folds: int = 5,
     except MissingClassError as err:
         if on_missing_class == "error" or protocol != "session":
             raise
-        warnings.warn(f"{err}. Falling back to stratified {n_folds}-fold for subject "
-                      f"{epochs.subject} (data.split.on_missing_class=stratified)",
-                      UserWarning, stacklevel=2)
+        warnings.warn(f"subject {epochs.subject}: held-out units without every class: "
+                      f"{'; '.join(err.problems)}; falling back to stratified {n_folds}-fold "
+                      "(data.split.on_missing_class=stratified)", UserWarning, stacklevel=2)
         check_units(epochs, "kfold", n_folds, seed)
         return "kfold"
     return protocol
 
 
 def resolve_runs(runs: int | None, units: Sequence[str], subject: int) -> int:
-    """Runs for one subject: ``runs``, or with ``None`` one per held-out unit in ``units``.
-    Fewer runs than units leave units untested, which is warned about (naming them)."""
+    """Runs for one subject.
+
+    Parameters
+    ----------
+    runs : int or None
+        The configured ``runs``; ``None``: one run per held-out unit.
+    units : sequence of str
+        The held-out units (``held_out_units``).
+    subject : int
+        Named in the warning.
+
+    Returns
+    -------
+    int
+        ``runs``, or ``len(units)``. Fewer runs than units leave units untested, which is
+        warned about, naming them; more repeat units with new seeds.
+    """
     if runs is None:
         return len(units)
     if int(runs) != runs or runs < 1:

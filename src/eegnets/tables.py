@@ -22,7 +22,7 @@ from bcirun.tables import markdown_table
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.evaluation import evaluate_estimator
 from eegnets.reference import braindecode_net, riemann
-from eegnets.splits import PROTOCOLS
+from eegnets.splits import PROTOCOLS, held_out_units, resolve_protocol, resolve_runs
 from eegnets.stats import friedman_test
 from eegnets.training import run_experiment
 
@@ -100,11 +100,11 @@ def signal_overrides(args: argparse.Namespace, signal: str,
             *args.override]
 
 
-def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int], runs: int,
-             seed: int, out: Path) -> list[dict]:
+def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int],
+             runs: int | None, seed: int, out: Path) -> list[dict]:
     """Every runnable row on the data and protocol of ``overrides``; one dict per subject
     (the held-out one under ``loso``) x run with the row's ``signal`` and ``classifier`` name
-    added."""
+    added. ``runs`` ``None``: one run per held-out unit."""
     cfg = compose_run_config(overrides, out)
     source, paradigm = instantiate(cfg.data.source), Paradigm.from_config(cfg.data.paradigm)
     split = cfg.data.split
@@ -113,8 +113,13 @@ def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int],
     results = []
     for row in tqdm([r for r in rows if r.runnable], desc="rows"):
         if row.make is not None:
-            runs_ = [r for e in units for r in evaluate_estimator(
-                row.make, e, split.protocol, runs, split.n_folds, seed)]
+            runs_ = []
+            for e in units:  # the same unit checks and run count as train.py's rows
+                protocol = resolve_protocol(e, split.protocol, split.n_folds,
+                                            split.get("on_missing_class", "error"), seed)
+                n_runs = resolve_runs(runs, held_out_units(e, protocol, split.n_folds),
+                                      e.subject)
+                runs_ += evaluate_estimator(row.make, e, protocol, n_runs, split.n_folds, seed)
         else:
             run_dir = out / row.experiment
             row_cfg = compose_run_config([f"experiment={row.experiment}", *overrides,

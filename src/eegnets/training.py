@@ -1,8 +1,12 @@
 """Training and evaluation of an EEG decoder from a Hydra config, within subject or
 leaving one subject out (``splits``).
 
-For every subject and every run (a held-out session or fold; under ``loso`` the subject is
-the held-out one and runs are seeds) it fits the projection on the training trials, trains
+Before any training it checks that every held-out unit and its training part hold every
+class (``splits.resolve_protocol``: an error, or with ``data.split.on_missing_class=
+stratified`` stratified folds for that subject). ``runs: null`` gives one run per held-out
+unit (``splits.resolve_runs``). For every subject and every run (a held-out session or fold;
+under ``loso`` the subject is the held-out one and runs are seeds) it fits the projection on
+the training trials, trains
 the CNN with Lightning, keeps the best checkpoint (lowest validation loss), tests it, and
 times single-trial inference. Results go to the run directory: ``metrics.csv`` (one row per
 subject x run), ``subjects.csv`` and ``results.md`` (Table 4.2 layout),
@@ -34,7 +38,7 @@ from eegnets.decoder import EEGDecoder, inference_time_s
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.metrics import scores_from_confusion
 from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects
-from eegnets.splits import run_seed
+from eegnets.splits import held_out_units, resolve_protocol, resolve_runs, run_seed
 
 log = logging.getLogger(__name__)
 
@@ -74,15 +78,18 @@ def _logger(cfg_logger: DictConfig | None, subject: int, run: int) -> Logger | b
     return instantiate(cfg_logger, name=f"sub-{subject:02d}", version=f"run-{run}")
 
 
-def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path) -> dict:
-    """Train and test one decoder for ``epochs.subject`` on run ``run``; returns its row."""
+def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
+                 protocol: str | None = None) -> dict:
+    """Train and test one decoder for ``epochs.subject`` on run ``run`` of ``protocol``
+    (``None``: ``cfg.data.split.protocol``); returns its row."""
     seed = run_seed(cfg.seed, epochs.subject, run)
     L.seed_everything(seed, workers=True, verbose=False)
     split = cfg.data.split
-    dm = EEGDataModule(epochs, instantiate(cfg.model.projection), protocol=split.protocol,
+    protocol = protocol or split.protocol
+    dm = EEGDataModule(epochs, instantiate(cfg.model.projection), protocol=protocol,
                        run=run, n_folds=split.n_folds, val_fraction=split.val_fraction,
                        batch_size=cfg.data.batch_size, seed=seed,
-                       num_workers=cfg.data.num_workers)
+                       num_workers=cfg.data.num_workers, split_seed=cfg.seed)
     dm.setup("fit")
     decoder = EEGDecoder(
         ch_names=epochs.ch_names, class_names=epochs.class_names, sfreq=epochs.sfreq,
@@ -106,12 +113,25 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
     trainer.test(decoder, datamodule=dm, ckpt_path=best, verbose=False)
     scores = scores_from_confusion(decoder.test_confusion_)
     ct = inference_time_s(decoder.cpu(), epochs.X[dm.test_idx])
-    held_out = (int(epochs.session[dm.test_idx][0]) if split.protocol == "session"
-                else epochs.subject if split.protocol == "loso" else run % split.n_folds)
-    return {"subject": epochs.subject, "run": run, "seed": seed, "held_out": held_out,
+    held_out = (int(epochs.session[dm.test_idx][0]) if protocol == "session"
+                else epochs.subject if protocol == "loso" else run % split.n_folds)
+    return {"subject": epochs.subject, "run": run, "seed": seed, "protocol": protocol,
+            "held_out": held_out,
             "n_fit": len(dm.fit_idx), "n_val": len(dm.val_idx), "n_test": len(dm.test_idx),
             **scores.as_dict(), "ct_s": ct, "checkpoint": best or "",
             "confusion": decoder.test_confusion_}
+
+
+def _plan_text(plan: list[tuple[SubjectEpochs, str, int]], n_subjects: int) -> str:
+    """"10 subjects x 5 runs (session)", with ranges and fall-backs where subjects differ."""
+    counts = sorted({runs for *_, runs in plan})
+    runs = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    protocols = sorted({protocol for _, protocol, _ in plan})
+    fell_back = [e.subject for e, protocol, _ in plan if protocol == "kfold"]
+    how = protocols[0] if len(protocols) == 1 else (
+        f"{'/'.join(p for p in protocols if p != 'kfold')}; stratified folds for subject(s) "
+        f"{fell_back}")
+    return f"{n_subjects} subjects x {runs} runs ({how})"
 
 
 def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
@@ -120,15 +140,23 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
     source = instantiate(cfg.data.source)
     paradigm = Paradigm.from_config(cfg.data.paradigm)
     subjects = list(cfg.data.subjects) if cfg.data.subjects else source.subjects
+    split = cfg.data.split
     units = evaluation_units([load_subject_epochs(source, s, paradigm) for s in tqdm(
-        subjects, desc="data", unit="subject")], cfg.data.split.protocol)
-    rows: list[dict] = []
-    bar = tqdm(total=len(units) * cfg.runs, desc=cfg.experiment_name, unit="fit")
+        subjects, desc="data", unit="subject")], split.protocol)
+    plan = []  # (epochs, protocol, runs) per unit, all checked before the first fit
     for epochs in units:
+        protocol = resolve_protocol(epochs, split.protocol, split.n_folds,
+                                    split.on_missing_class, cfg.seed)
+        runs = resolve_runs(cfg.runs, held_out_units(epochs, protocol, split.n_folds),
+                            epochs.subject)
+        plan.append((epochs, protocol, runs))
+    rows: list[dict] = []
+    bar = tqdm(total=sum(runs for *_, runs in plan), desc=cfg.experiment_name, unit="fit")
+    for epochs, protocol, runs in plan:
         subject = epochs.subject
-        for run in range(cfg.runs):
+        for run in range(runs):
             bar.set_postfix_str(f"sub-{subject:02d} run {run}")
-            rows.append(fit_and_test(cfg, epochs, run, output_dir))
+            rows.append(fit_and_test(cfg, epochs, run, output_dir, protocol))
             bar.set_postfix_str(f"sub-{subject:02d} CA {rows[-1]['ca']:.1f}%")
             bar.update()
     bar.close()
@@ -136,8 +164,7 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
     summary = summarize_subjects(rows)
     reference = OmegaConf.to_container(cfg.reference, resolve=True) if cfg.get(
         "reference") else None
-    title = (f"{cfg.model.name} on {cfg.data.name}: {len(subjects)} subjects x {cfg.runs} "
-             f"runs ({cfg.data.split.protocol})")
+    title = f"{cfg.model.name} on {cfg.data.name}: {_plan_text(plan, len(subjects))}"
     table = subject_table_markdown(summary, title, reference)
     write_csv(output_dir / "metrics.csv", rows)
     write_csv(output_dir / "subjects.csv", summary)

@@ -63,7 +63,7 @@ def test_channel_labels_become_10_20_names():
 
 def test_physionet_description_reads_its_layout(physionet_root, compose_train):
     cfg = compose_train(["data=physionet_mi", f"data.root={physionet_root}",
-                         "data.source.runs=[4,6]"])
+                         "data.source.runs=[4,6]", "data.source.sessions=null"])
     source = instantiate(cfg.data.source)
     paradigm = Paradigm.from_config(cfg.data.paradigm)
     raws = source.load(1)
