@@ -250,3 +250,21 @@ def test_a_replayed_recording_is_decoded_on_moving_windows(runs, kit, tmp_path):
     with pytest.raises(FileNotFoundError):
         replay_decode(argparse.Namespace(recording=tmp_path / "missing.fif", decoder=ckpt,
                                          seconds=1.0, step_s=0.5, min_probability=0.4))
+
+
+def test_a_plain_amplifier_stream_without_answers(kit):
+    """A real amplifier: no answer stream, windows start at the cue, intent unknown."""
+    from system.online.lsl_io import EEGOutlet
+    from system.online.streamed import StreamedLink
+    tag = uuid.uuid4().hex[:8]
+    amp = EEGOutlet(f"amp-{tag}", kit.ch_names, kit.sfreq,
+                    lambda n: np.full((len(kit.ch_names), n), 1e-5)).start()
+    link = StreamedLink(f"amp-{tag}", f"cues-{tag}", None, kit.ch_names, kit.sfreq)
+    try:
+        block, intent = link.locating({"visible": {}, "q": [0.0] * 6, "aim": [0.0] * 6,
+                                       "selected": 1}, 1.0, 1.0)
+    finally:
+        link.close()
+        amp.close()
+    assert intent == "unknown" and block.shape == (len(kit.ch_names), int(kit.sfreq))
+    assert np.allclose(block, 1e-5)

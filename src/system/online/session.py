@@ -61,7 +61,8 @@ class StreamInterrupted(RuntimeError):
 
 class EEGLink(Protocol):
     """Where the system's EEG comes from; each call returns the block's samples, (n_ch, n)
-    volts, and what the user meant (scoring only; never shown to the decoders)."""
+    volts, and what the user meant (scoring only; never shown to the decoders; ``"unknown"``
+    / ``None`` from a real amplifier)."""
 
     ch_names: list[str]
     sfreq: float
@@ -70,7 +71,7 @@ class EEGLink(Protocol):
                  ) -> tuple[np.ndarray, str]: ...
 
     def selecting(self, view: dict, flashes: list[Flash], lead_s: float, duration_s: float
-                  ) -> tuple[np.ndarray, bool]: ...
+                  ) -> tuple[np.ndarray, bool | None]: ...
 
     def idle(self, duration_s: float) -> np.ndarray: ...
 
@@ -211,8 +212,9 @@ class OnlineTrial:
             label = decision.label
             meant = "no MI" if intent == "rest" else intent
             said = "no MI" if label in NO_MI else label
-            self.windows += 1
-            self.windows_correct += int(meant == said)
+            if intent != "unknown":  # a real amplifier's windows are decoded, not scored
+                self.windows += 1
+                self.windows_correct += int(meant == said)
             self.log.add(self.t, "decoded", stage="localization", label=label, intent=intent,
                          probabilities=decision.probabilities)
             step = loc.update(label)
@@ -283,8 +285,9 @@ class OnlineTrial:
         target_mask = seg == self.scene.target
         correct = choice.index is not None and bool(
             (pairs[choice.index][0].mask & target_mask).any())
-        self.windows += 1
-        self.windows_correct += int(correct == attended)
+        if attended is not None:
+            self.windows += 1
+            self.windows_correct += int(correct == attended)
         self.log.add(self.t, "choice", index=choice.index, scores=choice.scores,
                      attended=attended, correct=correct)
         self.show(phase="choosing", camera=frame, centroids=[(c.u_px, c.v_px) for _, c in pairs],

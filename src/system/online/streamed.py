@@ -9,8 +9,8 @@ Two sides, which may run in separate processes (or on separate machines):
 * :class:`StreamedLink` is the system's side (an :class:`~system.online.session.EEGLink`):
   it sends the request, waits for the answer and reads the block's samples from the
   :class:`~system.online.lsl_io.EEGInlet`. A real amplifier replaces the user's outlet
-  unchanged; only the ``block`` answer (when the cue was seen) would come from the stimulus
-  program instead.
+  unchanged: without an answer stream (``answer_name=None``) a window starts at the cue's
+  own LSL time and the intent is unknown (``"unknown"``: the window is decoded, not scored).
 
 If no sample arrives for ``gap_s`` while a block is read, the link waits for the stream to
 come back: if it does within ``give_up_s``, it raises
@@ -41,6 +41,7 @@ from system.online.session import StreamInterrupted
 from system.online.user import SimulatedUser
 
 REST_CHUNK_S = 1.0  # resting EEG is synthesised in pieces of this length
+UNKNOWN = "unknown"  # the intent of a window from a real amplifier
 
 
 def _view_from_json(context: dict) -> dict:
@@ -130,8 +131,10 @@ class StreamedLink(ClosesOnExit):
 
     Parameters
     ----------
-    eeg_name, request_name, answer_name : str
-        The streams (as :class:`UserStreamer`'s).
+    eeg_name, request_name : str
+        The EEG stream and the requests (cues) the system sends.
+    answer_name : str or None
+        The simulated user's answers; ``None`` for a real amplifier.
     ch_names, sfreq
         What the EEG stream must carry (else :class:`~system.online.lsl_io.StreamMismatch`).
     gap_s, give_up_s : float
@@ -139,21 +142,26 @@ class StreamedLink(ClosesOnExit):
         ``give_up_s`` loses the stream.
     """
 
-    def __init__(self, eeg_name: str, request_name: str, answer_name: str,
+    def __init__(self, eeg_name: str, request_name: str, answer_name: str | None,
                  ch_names: list[str], sfreq: float, gap_s: float = 0.5,
                  give_up_s: float = 10.0, timeout_s: float = 10.0) -> None:
         self.ch_names, self.sfreq = list(ch_names), float(sfreq)
         self.gap_s, self.give_up_s = gap_s, give_up_s
         self.requests = MarkerOutlet(request_name)
         self.inlet = EEGInlet(eeg_name, ch_names, sfreq, bufsize_s=60.0, timeout_s=timeout_s)
-        self.answers = MarkerInlet(answer_name, timeout_s=timeout_s)
-        self.requests.wait_for_consumers(timeout_s)
+        self.answers = (MarkerInlet(answer_name, timeout_s=timeout_s)
+                        if answer_name is not None else None)
+        if self.answers is not None:
+            self.requests.wait_for_consumers(timeout_s)
         self._data = np.zeros((len(ch_names), 0))
         self._times = np.zeros(0)
 
     def _ask(self, phase: str, duration_s: float, context: dict) -> dict:
-        self.requests.send("request", t=float(local_clock()), phase=phase,
-                           duration_s=float(duration_s), context=context)
+        t_cue = float(local_clock())
+        self.requests.send("request", t=t_cue, phase=phase, duration_s=float(duration_s),
+                           context=context)
+        if self.answers is None:  # a real amplifier: the window starts at the cue
+            return {"t": t_cue, "samples": round(duration_s * self.sfreq), "intent": UNKNOWN}
         deadline = time.monotonic() + self.give_up_s
         while time.monotonic() < deadline:
             for answer in self.answers.receive(timeout_s=0.1):
@@ -202,12 +210,14 @@ class StreamedLink(ClosesOnExit):
                   ) -> tuple[np.ndarray, bool]:
         ctx = {**view, "flashes": [[f.onset_s, f.index] for f in flashes], "lead_s": lead_s}
         answer = self._ask("selecting", duration_s, ctx)
-        return self._read(answer), answer["intent"] == "attended"
+        attended = None if answer["intent"] == UNKNOWN else answer["intent"] == "attended"
+        return self._read(answer), attended
 
     def idle(self, duration_s: float) -> np.ndarray:
         return self._read(self._ask("idle", duration_s, {}))
 
     def close(self) -> None:
-        self.answers.close()
+        if self.answers is not None:
+            self.answers.close()
         self.inlet.close()
         self.requests.close()
