@@ -5,6 +5,11 @@ Its input is preprocessed epochs of the named channels, ``(N, C, T)`` in volts; 
 projection is stored as buffers, so a checkpoint alone reproduces the decoder online.
 Motor imagery rejects a trial ("no MI", 4.3.1.3) when no class probability exceeds
 ``reject_threshold`` (0.5 in the thesis).
+
+Under DDP (``trainer=ddp``) each rank sees a share of every loader: the epoch losses are
+averaged over the ranks, and the test decisions of all ranks are gathered in the order of the
+test set, without the trials ``DistributedSampler`` repeats to even out the shares, so that
+every rank holds the one confusion matrix of the whole test set.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from bcirun.distributed import gather_in_dataset_order
 from eegnets.metrics import REJECTED, confusion_matrix, scores_from_confusion, single_trial_seconds
 from eegnets.models import EEGCNN
 
@@ -64,7 +70,7 @@ class EEGDecoder(L.LightningModule):
         self.net = EEGCNN(n_chans=n_components, n_outputs=len(self.class_names),
                           n_times=n_times, **(net or {}))
         self._optimizer = optimizer
-        self._test_outputs: list[tuple[torch.Tensor, torch.Tensor]] = []
+        self._test_outputs: list[tuple[int, int]] = []  # (decision, true class) per trial
         self.test_confusion_: np.ndarray | None = None
 
     def set_projection(self, filters: np.ndarray, offset: np.ndarray) -> None:
@@ -106,8 +112,10 @@ class EEGDecoder(L.LightningModule):
         logits = self(x)
         loss = F.cross_entropy(logits, y, weight=self.class_weights)
         acc = (logits.argmax(-1) == y).float().mean()
+        # sync_dist: under DDP the epoch means are averaged over the ranks, so that every rank
+        # picks the same best checkpoint by val_loss.
         self.log_dict({f"{stage}_loss": loss, f"{stage}_acc": acc}, prog_bar=stage == "val",
-                      on_epoch=True, on_step=False, batch_size=len(y))
+                      on_epoch=True, on_step=False, batch_size=len(y), sync_dist=True)
         return loss
 
     def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int
@@ -122,14 +130,18 @@ class EEGDecoder(L.LightningModule):
 
     def test_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
         x, y = batch
-        self._test_outputs.append((self.decide(F.softmax(self(x), -1)).cpu(), y.cpu()))
+        pred = self.decide(F.softmax(self(x), -1))
+        self._test_outputs.extend(zip(pred.tolist(), y.tolist(), strict=True))
 
     def on_test_epoch_end(self) -> None:
-        pred = torch.cat([p for p, _ in self._test_outputs]).numpy()
-        true = torch.cat([t for _, t in self._test_outputs]).numpy()
+        outputs = gather_in_dataset_order(self._test_outputs, self.trainer.test_dataloaders)
+        pred = np.array([p for p, _ in outputs], dtype=np.int64)
+        true = np.array([t for _, t in outputs], dtype=np.int64)
         self.test_confusion_ = confusion_matrix(true, pred, len(self.class_names))
         scores = scores_from_confusion(self.test_confusion_)
-        self.log_dict({f"test_{k}": v for k, v in scores.as_dict().items()})
+        # Every rank computed the same scores from the gathered trials; sync_dist only tells
+        # Lightning so (the mean of equal values).
+        self.log_dict({f"test_{k}": v for k, v in scores.as_dict().items()}, sync_dist=True)
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         if self._optimizer is None:

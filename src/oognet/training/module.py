@@ -1,6 +1,11 @@
 """The Lightning module of a detector: training losses, evaluation over a validation or test
 epoch, and the optimiser of :mod:`oognet.optim`. OOGNet and Mask R-CNN subclass it with their
-losses, their (truth, prediction) pairs and their scores."""
+losses, their (truth, prediction) pairs and their scores.
+
+Under DDP (``trainer=ddp``) each rank evaluates a share of the validation or test images; the
+pairs of all ranks are gathered in the dataset's order, without the images
+``DistributedSampler`` repeats to even out the shares, so that every rank scores the whole set
+and picks the same best checkpoint."""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ from typing import Any
 import lightning as L
 from torch import Tensor, nn
 
+from bcirun.distributed import gather_in_dataset_order
 from oognet.data.dataset import Sample
 from oognet.optim import check_recipe, optimizer_and_schedule
 
@@ -72,9 +78,13 @@ class DetectorModule(L.LightningModule):
         self._pairs.extend(self.pairs(batch))
 
     def _evaluate(self, prefix: str) -> None:
-        pairs, self._pairs = self._pairs, []
+        loader = (self.trainer.val_dataloaders if prefix == "val"
+                  else self.trainer.test_dataloaders)
+        pairs, self._pairs = gather_in_dataset_order(self._pairs, loader), []
         self.evaluation, logged = self.scores(pairs)
-        self.log_dict({f"{prefix}_{k}": v for k, v in logged.items()})
+        # Every rank scored the same gathered pairs; sync_dist only tells Lightning so (the
+        # mean of equal values), and the checkpoint callback sees one value on every rank.
+        self.log_dict({f"{prefix}_{k}": v for k, v in logged.items()}, sync_dist=True)
 
     def on_validation_epoch_end(self) -> None:
         self._evaluate("val")

@@ -7,6 +7,10 @@ table); :func:`run_detector` does the rest and writes, in ``output_dir``:
 (Lightning, atomic; the best epoch of the last stage by its validation score),
 ``metrics.csv`` (one row: the data sizes, the task's scores, measurements, ``train_s``, the
 checkpoint and the saved files) and ``results.md`` (the task's table).
+
+Under DDP (``trainer=ddp``) every rank runs :func:`run_detector` (Lightning starts the other
+ranks as copies of the command, or the cluster starts them); the ranks train and test
+together, and only rank zero measures, saves and writes the run's files.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import lightning as L
 import torch
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
@@ -44,7 +49,8 @@ class Stage:
 @dataclass
 class DetectorResult:
     """What a detector run measured: the ``metrics.csv`` row, the Markdown table, the test
-    evaluation and the objective (the row's value that ``train.py`` returns)."""
+    evaluation and the objective (the row's value that ``train.py`` returns). On DDP ranks
+    other than zero the row holds the data sizes and scores only, and the table is empty."""
 
     row: dict[str, Any]
     table: str
@@ -118,6 +124,12 @@ def pretrained_weights_path(cfg_model: DictConfig, how_to_get: str) -> Path | No
     return path
 
 
+def is_rank_zero() -> bool:
+    """True in the process that writes a run's files: the only one, or DDP's global rank 0
+    (from the launcher's environment before the first fit, from the strategy after it)."""
+    return getattr(rank_zero_only, "rank", 0) == 0
+
+
 def stage_logger(cfg_logger: DictConfig | None, name: str) -> Any:
     """The configured logger of one stage, named ``name`` (``False``: none)."""
     if cfg_logger is None or not cfg_logger.get("_target_"):
@@ -163,8 +175,9 @@ def run_detector(cfg: DictConfig, output_dir: Path, task: DetectorTask) -> Detec
     """
     output_dir = Path(output_dir)
     run_config = OmegaConf.to_container(cfg_job(cfg), resolve=True)
-    atomic_write_text(output_dir / "config_resolved.yaml",
-                      OmegaConf.to_yaml(cfg_job(cfg), resolve=True))
+    if is_rank_zero():
+        atomic_write_text(output_dir / "config_resolved.yaml",
+                          OmegaConf.to_yaml(cfg_job(cfg), resolve=True))
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     data = build_datamodule(cfg.data, cfg.seed)
     data.setup("fit")
@@ -183,12 +196,15 @@ def run_detector(cfg: DictConfig, output_dir: Path, task: DetectorTask) -> Detec
     best_val = float(ckpt.best_model_score) if ckpt is not None and best else float("nan")
     trainer.test(module, datamodule=data, verbose=False)
     assert module.evaluation is not None
-    measured = task.measure(cfg, model, data)
-    files = task.save(model, output_dir, run_config)
     row = {"experiment": cfg.experiment_name, "seed": int(cfg.seed),
            "n_train": len(data.train_set), "n_val": len(data.val_set),
-           "n_test": len(data.test_set), **task.scores(cfg, module.evaluation, best_val),
-           **measured, "train_s": round(train_s, 1), "checkpoint": best, **files}
+           "n_test": len(data.test_set), **task.scores(cfg, module.evaluation, best_val)}
+    if not trainer.is_global_zero:  # the other DDP ranks hold the same scores, and stop here
+        return DetectorResult(row=row, table="", evaluation=module.evaluation,
+                              objective=row[task.objective])
+    row.update(task.measure(cfg, model, data))
+    row.update(train_s=round(train_s, 1), checkpoint=best)
+    row.update(task.save(model, output_dir, run_config))
     table = task.table(row, cfg.get("reference"))
     task.finish(output_dir)
     write_csv(output_dir / "metrics.csv", [row])
