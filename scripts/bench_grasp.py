@@ -23,6 +23,8 @@ def main() -> None:
     ap = script_parser(__doc__, ROOT / "outputs" / "bench_grasp")  # --seed: the evaluator input
     ap.add_argument("--scenes", type=int, default=20)
     ap.add_argument("--eval-images", type=int, default=1000)
+    ap.add_argument("--workers", type=int, default=None,
+                    help="generator processes (default: one per CPU)")
     args = ap.parse_args()
     b = bench_evaluator(args.eval_images, args.seed)
     ev, seconds = b.evaluation, b.timing.median_ms / 1000
@@ -32,10 +34,10 @@ def main() -> None:
     rows = [{"benchmark": "evaluator", "items": b.n_images, "seconds": round(seconds, 2),
              "per_s": round(b.n_images / seconds, 1), "threads": b.timing.threads}]
     if args.scenes:
-        st = bench_generator(args.scenes)
+        st = bench_generator(args.scenes, workers=args.workers)
         print(f"generator: {st.images} scenes, {st.objects} objects, {st.grasps} grasps, "
               f"{st.attempts} attempts in {st.seconds:.1f} s = {st.scenes_per_s:.2f} scenes/s "
-              f"(incl. the atomic write and final validation)")
+              f"with {st.workers} worker(s) (incl. the atomic write and final validation)")
         rows.append({"benchmark": "generator", "items": st.images, "seconds": round(st.seconds, 1),
                      "per_s": round(st.scenes_per_s, 2), "threads": b.timing.threads})
     table = markdown_table(["benchmark", "items", "seconds", "per second"],

@@ -27,9 +27,12 @@ def main() -> None:
     ap.add_argument("--n-images", type=int, default=THESIS_N_IMAGES)
     ap.add_argument("--tiny", action="store_true", help=f"{TINY_N_IMAGES} images, for tests")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing folder")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="rendering processes (default: one per CPU; the data are the same)")
     args = ap.parse_args()
     n = TINY_N_IMAGES if args.tiny else args.n_images
-    stats = generate_dataset(args.out, n_images=n, seed=args.seed, overwrite=args.overwrite)
+    stats = generate_dataset(args.out, n_images=n, seed=args.seed, overwrite=args.overwrite,
+                             workers=args.workers)
     counts = check_consistency(args.out)
     write_outputs(args.out, RunOutputs(
         printed=f"{stats.images} images ({stats.overlapping_images} overlapping), "

@@ -63,8 +63,12 @@ def bench_evaluator(n_images: int, seed: int = 0) -> EvaluatorBench:
     return EvaluatorBench(n_images, sum(len(g.labels) for g in gts), timing, result[0])
 
 
-def bench_generator(scenes: int, seed: int = 123) -> GenerationStats:
-    """Render ``scenes`` scenes into a temporary folder; their statistics and timing."""
+def bench_generator(scenes: int, seed: int = 123, workers: int | None = None) -> GenerationStats:
+    """Render ``scenes`` scenes into a temporary folder; their statistics and timing.
+
+    ``workers``: rendering processes, as :func:`~oognet.sim.generate.generate_dataset` takes
+    them (``None``: one per available CPU); the scenes are the same for any number.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         return generate_dataset(Path(tmp) / "bench", n_images=scenes, seed=seed, progress=False,
-                                n_preview=0)
+                                n_preview=0, workers=workers)

@@ -53,6 +53,24 @@ class RGBDFrame:
     segmentation: np.ndarray
 
 
+@dataclass
+class CleanRender:
+    """A render before the depth noise: ``rgb`` (H, W, 3) uint8, ``depth_m`` (H, W) float64,
+    ``segmentation`` (H, W) int32 body ids (-1 = nothing)."""
+
+    rgb: np.ndarray
+    depth_m: np.ndarray
+    segmentation: np.ndarray
+
+    def with_noise(self, rng: np.random.Generator,
+                   noise: DepthNoise | None = None) -> RGBDFrame:
+        """The frame with Kinect-like depth noise drawn from ``rng`` (:func:`add_depth_noise`)."""
+        noisy = add_depth_noise(self.depth_m, rng, noise or DepthNoise())
+        return RGBDFrame(rgb=self.rgb, depth_m=noisy,
+                         depth_clean_m=self.depth_m.astype(np.float32),
+                         segmentation=self.segmentation)
+
+
 class TopDownCamera:
     """A camera at ``height_m`` above the world origin looking straight down.
 
@@ -73,6 +91,15 @@ class TopDownCamera:
                light_color: tuple[float, float, float] = (1.0, 1.0, 1.0),
                ambient: float = 0.6, diffuse: float = 0.4) -> RGBDFrame:
         """Render with the CPU TinyRenderer and add Kinect-like depth noise."""
+        return self.render_clean(client, light_direction, light_color, ambient,
+                                 diffuse).with_noise(rng, noise)
+
+    def render_clean(self, client: int,
+                     light_direction: tuple[float, float, float] = (0.3, 0.3, 1.0),
+                     light_color: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                     ambient: float = 0.6, diffuse: float = 0.4) -> CleanRender:
+        """Render with the CPU TinyRenderer, without noise: what a caller can check (the
+        segmentation, say) before it draws the noise with :meth:`CleanRender.with_noise`."""
         _, _, rgba, zbuf, seg = pb.getCameraImage(
             self.k.width, self.k.height, self.view, self.proj, lightDirection=light_direction,
             lightColor=light_color, lightAmbientCoeff=ambient, lightDiffuseCoeff=diffuse,
@@ -82,9 +109,7 @@ class TopDownCamera:
         depth = self.far_m * self.near_m / (self.far_m - (self.far_m - self.near_m) * zbuf)
         seg = np.asarray(seg, dtype=np.int64).reshape(self.k.height, self.k.width)
         seg = np.where(seg < 0, -1, seg & ((1 << 24) - 1)).astype(np.int32)  # body id bits
-        noisy = add_depth_noise(depth, rng, noise or DepthNoise())
-        return RGBDFrame(rgb=rgb.copy(), depth_m=noisy, depth_clean_m=depth.astype(np.float32),
-                         segmentation=seg)
+        return CleanRender(rgb=rgb.copy(), depth_m=depth, segmentation=seg)
 
     def pixel_to_world(self, u: float, v: float, depth_m: float) -> np.ndarray:
         """Back-project a pixel and its depth to world coordinates (metres)."""
@@ -100,12 +125,18 @@ class TopDownCamera:
 def add_depth_noise(depth_m: np.ndarray, rng: np.random.Generator,
                     noise: DepthNoise) -> np.ndarray:
     """Kinect-like noisy depth (float32 metres, NaN for holes) from a clean depth map."""
-    d = depth_m + rng.normal(0.0, 1.0, depth_m.shape) * noise.axial_k_per_m * depth_m ** 2
-    d = np.round(d / noise.quantum_m) * noise.quantum_m
+    d = rng.normal(0.0, 1.0, depth_m.shape)  # in place from here (the same per element)
+    d *= noise.axial_k_per_m
+    d *= depth_m ** 2
+    d += depth_m
+    d /= noise.quantum_m
+    np.round(d, out=d)
+    d *= noise.quantum_m
     jump = np.maximum(np.abs(ndimage.sobel(depth_m, axis=0)),
                       np.abs(ndimage.sobel(depth_m, axis=1)))
     edges = ndimage.binary_dilation(jump > 4 * noise.edge_jump_m)  # sobel gain is 4
     holes = (edges & (rng.random(d.shape) < noise.edge_hole_prob)) | (
         rng.random(d.shape) < noise.dropout_prob)
     holes |= (depth_m < noise.min_range_m) | (depth_m > noise.max_range_m)
-    return np.where(holes, np.nan, d).astype(np.float32)
+    d[holes] = np.nan
+    return d.astype(np.float32)

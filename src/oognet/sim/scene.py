@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,22 +57,33 @@ class PlacedObject:
 class TableScene:
     """A headless pybullet world with a table plane; objects are dropped and left to settle."""
 
-    def __init__(self) -> None:
+    def __init__(self, texture_dir: str | os.PathLike[str] | None = None) -> None:
+        """``texture_dir``: where the table's tiles pass through on their way to pybullet (a
+        temporary folder made inside it, removed by :meth:`close`; default the system's)."""
         self.client = pb.connect(pb.DIRECT)
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
         self.table_id = -1
-        self._texture_dir = tempfile.TemporaryDirectory(prefix="oognet_table_")
+        self._texture_dir = tempfile.TemporaryDirectory(prefix="oognet_table_", dir=texture_dir)
         self._textures_loaded = 0
 
     def close(self) -> None:
         pb.disconnect(self.client)
         self._texture_dir.cleanup()
 
-    def reset(self, table: TableTexture) -> None:
-        """Empty the world, leaving a table with the given texture (the image background)."""
+    def reset(self, table: TableTexture | None = None) -> None:
+        """Empty the world, leaving a table with the given texture (the image background).
+
+        ``None`` leaves the table untextured until :meth:`set_table_texture`: the texture
+        only matters to the camera, so a scene that physics rejects need not pay for it.
+        """
         pb.resetSimulation(physicsClientId=self.client)
         pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
         self.table_id = pb.loadURDF("plane.urdf", physicsClientId=self.client)
+        if table is not None:
+            self.set_table_texture(table)
+
+    def set_table_texture(self, table: TableTexture) -> None:
+        """Paint the table with ``table``'s tile (visual only: physics is not touched)."""
         # pybullet caches textures by file name, so every texture gets a new one
         self._textures_loaded += 1
         path = Path(self._texture_dir.name) / f"table_{self._textures_loaded}.bmp"

@@ -7,6 +7,7 @@ pattern here is periodic over the tile (integer cycles, FFT-filtered noise): no 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -42,24 +43,42 @@ class TableTexture:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def image(self) -> np.ndarray:
-        """The ``(TILE_PX, TILE_PX, 3)`` uint8 tile."""
+        """The ``(TILE_PX, TILE_PX, 3)`` uint8 tile.
+
+        Every texel is ``round(255 (base + mix (accent - base)))`` in float32 for a pattern
+        ``mix`` in 0-1; ``plain`` and ``checker`` take only the values 0 and 1, so their two
+        colours are worked out once and indexed (the same float32 arithmetic per texel).
+        """
         t = np.arange(TILE_PX, dtype=np.float32) / TILE_PX  # position in the tile, 0..1
         rng = np.random.default_rng(self.seed)
-        if self.kind == "plain":
-            mix = np.zeros((TILE_PX, TILE_PX), np.float32)
-        elif self.kind == "checker":
+        if self.kind == "plain":  # one row, repeated (whole rows copy fast)
+            row = np.repeat(self._colours(np.zeros(1, np.float32)), TILE_PX, axis=0)
+            return np.repeat(row[None], TILE_PX, axis=0)
+        if self.kind == "checker":  # (row cell + column cell) % 2: two kinds of row
             cells = np.floor(t * self.frequency).astype(int)
-            mix = ((cells[:, None] + cells[None, :]) % 2).astype(np.float32)
-        elif self.kind == "wood":  # warped stripes along the tile's rows, plus fine grain
+            colours = self._colours(np.array([0.0, 1.0], np.float32))
+            return colours[(cells[None, :] + [[0], [1]]) % 2][cells % 2]
+        if self.kind == "wood":  # warped stripes along the tile's rows, plus fine grain
             phase = self.frequency * t[:, None] + 1.5 * _periodic_noise(rng, 0.15)
             mix = (0.5 + 0.5 * np.sin(2 * np.pi * phase)) ** 3
             mix = np.clip(mix + 0.15 * _periodic_noise(rng, 0.004), 0.0, 1.0)
         else:  # "noise": mottled, like linoleum or stone
             mix = np.clip(0.5 + 0.5 * _periodic_noise(rng, 0.025), 0.0, 1.0)
+        return self._colours(mix)
+
+    def _colours(self, mix: np.ndarray) -> np.ndarray:
+        """uint8 RGB of float32 pattern values ``mix`` (any shape ``S`` -> ``S + (3,)``),
+        one contiguous channel at a time (a trailing axis of 3 makes numpy's loops slow)."""
         base = np.asarray(self.base_rgb, np.float32)
-        accent = np.asarray(self.accent_rgb, np.float32)
-        rgb = base + mix[..., None] * (accent - base)
-        return np.round(255 * rgb).astype(np.uint8)
+        span = np.asarray(self.accent_rgb, np.float32) - base
+        out = np.empty((*mix.shape, 3), np.uint8)
+        channel = np.empty(mix.shape, np.float32)
+        for k in range(3):
+            np.multiply(mix, span[k], out=channel)
+            channel += base[k]
+            channel *= np.float32(255)
+            out[..., k] = np.round(channel, out=channel)
+        return out
 
 
 def random_table_texture(rng: np.random.Generator) -> TableTexture:
@@ -79,10 +98,18 @@ def random_table_texture(rng: np.random.Generator) -> TableTexture:
 def _periodic_noise(rng: np.random.Generator, sigma_m: float) -> np.ndarray:
     """Tileable white noise smoothed by a Gaussian of ``sigma_m`` metres (smoothing in the
     Fourier domain is circular), scaled to unit standard deviation."""
+    white = rng.standard_normal((TILE_PX, TILE_PX), dtype=np.float32)
+    field = fft.irfft2(fft.rfft2(white) * _lowpass(sigma_m), s=white.shape)
+    return field / field.std()
+
+
+@functools.lru_cache(maxsize=4)
+def _lowpass(sigma_m: float) -> np.ndarray:
+    """The Gaussian's ``(TILE_PX, TILE_PX // 2 + 1)`` float32 transfer function on the rfft
+    grid; cached, since a few widths serve every texture (read-only)."""
     sigma_px = sigma_m * TILE_PX / TILE_M
     f, f_half = np.fft.fftfreq(TILE_PX), np.fft.rfftfreq(TILE_PX)
     lowpass = np.exp(-2 * (np.pi * sigma_px) ** 2 * (f[:, None] ** 2 + f_half[None, :] ** 2),
                      dtype=np.float32)
-    white = rng.standard_normal((TILE_PX, TILE_PX), dtype=np.float32)
-    field = fft.irfft2(fft.rfft2(white) * lowpass, s=white.shape)
-    return field / field.std()
+    lowpass.flags.writeable = False
+    return lowpass
