@@ -5,11 +5,17 @@
     python scripts/bench_mi_references.py --data physionet_mi --root /data/eegmmidb \\
         --subjects 1 2 3 4 5 --runs 6
     python scripts/bench_mi_references.py --protocol loso --runs 1    # across subjects
+    python scripts/bench_mi_references.py --data synthetic_mi_small --protocol kfold \\
+        --tmin 0.5 --tmax 2.5 --variant EA=model.align=euclidean       # small data, 0.5-2.5 s
 
-The comparison is ``eegnets.thesis_tables.mi_references``; it needs pyRiemann or braindecode
-(``pip install -e '.[reference]'``). Ends with one machine-readable line per reference,
-``diff <reference>: <mean> pp``. A benchmark, not a test: it asserts nothing. Writes
-rows.csv, table.md, differences.csv and run.json into --out.
+The comparison is ``eegnets.thesis_tables.mi_references``: CSP + LDA always, pyRiemann's
+tangent space and braindecode's ShallowFBCSPNet where installed (``pip install -e
+'.[reference]'``; without pyRiemann the same tangent-space pipeline runs in numpy). Each
+``--variant NAME=KEY=VALUE[,KEY=VALUE]`` adds a CSP + CNN row with those overrides on the
+same folds, compared with the plain recipe. Ends with one machine-readable line per
+reference, ``diff <reference>: <mean> pp`` (``best reference``: the highest mean CA).
+A benchmark, not a test: it asserts nothing. Writes rows.csv, table.md, differences.csv,
+variants.csv and run.json into --out.
 """
 
 from __future__ import annotations
@@ -27,6 +33,12 @@ def main() -> None:
     ap.add_argument("--subjects", type=int, nargs="+", default=list(range(1, 11)))
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--protocol", choices=PROTOCOLS, help="default: the data description's")
+    ap.add_argument("--tmin", type=float, help="window start after the cue, s (default: the "
+                    "paradigm's data.paradigm.tmin_s)")
+    ap.add_argument("--tmax", type=float, help="window end after the cue, s (default: the "
+                    "paradigm's data.paradigm.tmax_s)")
+    ap.add_argument("--variant", nargs="*", default=[], help="NAME=KEY=VALUE[,KEY=VALUE]: a "
+                    "CSP + CNN row with these overrides, e.g. EA=model.align=euclidean")
     ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
     args = ap.parse_args()
     write_outputs(args.out, mi_references(args), args)

@@ -14,3 +14,8 @@ optimizer:            # fields of bcirun.optim.make_optimizer
   name: adamw
   lr: 3.0e-3
   weight_decay: 1.0e-2
+# small-data options (eegnets.small_data); the defaults are the plain thesis recipe
+align: null           # euclidean: whiten each session by its mean covariance before the projection
+ensemble: 1           # K > 1: average the class probabilities of K seeds' decoders
+crop_s: null          # L s: train on sliding crops of L s, test on the mean over a trial's crops
+n_crops: 5            # crops per epoch, evenly spaced (used only with crop_s)

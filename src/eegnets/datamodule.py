@@ -15,6 +15,7 @@ from torch.utils.data import DataLoader, TensorDataset
 
 from eegnets.epochs import SubjectEpochs
 from eegnets.projections import SpatialProjection
+from eegnets.small_data import crop_starts, sliding_crops
 from eegnets.splits import split_validation, train_test_indices
 
 
@@ -24,12 +25,18 @@ class EEGDataModule(L.LightningDataModule):
     ``seed`` draws the validation share and the batch order of this run; ``split_seed``
     (default ``seed``) the k folds, so that every run of one experiment can share it and the
     runs' test folds partition the trials (as the reference rows' folds do).
+
+    ``crop_samples`` (default ``None``: whole epochs) serves ``n_crops`` sliding crops of
+    every epoch (``eegnets.small_data.sliding_crops``) as separate examples with the
+    epoch's label, in every loader; ``n_times`` is then the crop length. The projection is
+    fitted on the whole fitting epochs.
     """
 
     def __init__(self, epochs: SubjectEpochs, projection: SpatialProjection,
                  protocol: str = "session", run: int = 0, n_folds: int = 5,
                  val_fraction: float = 0.2, batch_size: int = 32, seed: int = 0,
-                 num_workers: int = 0, split_seed: int | None = None) -> None:
+                 num_workers: int = 0, split_seed: int | None = None,
+                 crop_samples: int | None = None, n_crops: int = 1) -> None:
         super().__init__()
         self.epochs = epochs
         self.projection = clone(projection)
@@ -37,6 +44,9 @@ class EEGDataModule(L.LightningDataModule):
         self.val_fraction, self.batch_size, self.seed = val_fraction, batch_size, seed
         self.num_workers = num_workers
         self.split_seed = seed if split_seed is None else split_seed
+        self.crop_samples, self.n_crops = crop_samples, n_crops
+        if crop_samples is not None:
+            crop_starts(epochs.X.shape[2], crop_samples, n_crops)  # fails early if too long
         self._is_setup = False
 
     def setup(self, stage: str | None = None) -> None:
@@ -57,7 +67,7 @@ class EEGDataModule(L.LightningDataModule):
 
     @property
     def n_times(self) -> int:
-        return self.epochs.X.shape[2]
+        return self.epochs.X.shape[2] if self.crop_samples is None else self.crop_samples
 
     @property
     def n_components(self) -> int:
@@ -69,9 +79,18 @@ class EEGDataModule(L.LightningDataModule):
         w = counts.sum() / (len(counts) * np.maximum(counts, 1))
         return w.tolist()
 
+    def examples(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The epochs ``idx`` as the network sees them: (n, C, T) and (n,) labels, or with
+        crops (n x n_crops, C, crop_samples), the crops of one epoch next to each other."""
+        X, y = self.epochs.X[idx], self.epochs.y[idx]
+        if self.crop_samples is None:
+            return X, y
+        crops = sliding_crops(X, self.crop_samples, self.n_crops)
+        return crops.reshape(-1, *crops.shape[2:]), np.repeat(y, self.n_crops)
+
     def _loader(self, idx: np.ndarray, shuffle: bool) -> DataLoader:
-        ds = TensorDataset(torch.from_numpy(self.epochs.X[idx]),
-                           torch.from_numpy(self.epochs.y[idx]))
+        X, y = self.examples(idx)
+        ds = TensorDataset(torch.from_numpy(np.ascontiguousarray(X)), torch.from_numpy(y))
         gen = torch.Generator().manual_seed(self.seed)
         return DataLoader(ds, batch_size=self.batch_size, shuffle=shuffle, generator=gen,
                           num_workers=self.num_workers)

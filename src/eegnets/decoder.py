@@ -72,6 +72,8 @@ class EEGDecoder(L.LightningModule):
         self._optimizer = optimizer
         self._test_outputs: list[tuple[int, int]] = []  # (decision, true class) per trial
         self.test_confusion_: np.ndarray | None = None
+        self.test_true_: np.ndarray | None = None  # test classes, dataset order
+        self.test_target_prob_: np.ndarray | None = None  # the last class' probability
 
     def set_projection(self, filters: np.ndarray, offset: np.ndarray) -> None:
         """Install a fitted (L, C) spatial filter matrix and (L,) offset."""
@@ -130,13 +132,17 @@ class EEGDecoder(L.LightningModule):
 
     def test_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
         x, y = batch
-        pred = self.decide(F.softmax(self(x), -1))
-        self._test_outputs.extend(zip(pred.tolist(), y.tolist(), strict=True))
+        probs = F.softmax(self(x), -1)
+        pred = self.decide(probs)  # (decision, true class, last class' probability) per trial
+        self._test_outputs.extend(zip(pred.tolist(), y.tolist(), probs[:, -1].tolist(),
+                                      strict=True))
 
     def on_test_epoch_end(self) -> None:
         outputs = gather_in_dataset_order(self._test_outputs, self.trainer.test_dataloaders)
-        pred = np.array([p for p, _ in outputs], dtype=np.int64)
-        true = np.array([t for _, t in outputs], dtype=np.int64)
+        pred = np.array([o[0] for o in outputs], dtype=np.int64)
+        true = np.array([o[1] for o in outputs], dtype=np.int64)
+        self.test_true_ = true
+        self.test_target_prob_ = np.array([o[2] for o in outputs], dtype=float)
         self.test_confusion_ = confusion_matrix(true, pred, len(self.class_names))
         scores = scores_from_confusion(self.test_confusion_)
         # Every rank computed the same scores from the gathered trials; sync_dist only tells

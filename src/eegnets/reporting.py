@@ -20,7 +20,10 @@ from bcirun.tables import markdown_table  # noqa: E402
 
 METRICS: tuple[tuple[str, str, str], ...] = (
     ("ca", "CA(%)", "{:.2f}"), ("tpr", "TPR", "{:.2f}"), ("fpr", "FPR", "{:.2f}"),
-    ("kappa", "κ", "{:.2f}"), ("ct_s", "Time(s)", "{:.4f}"))
+    ("kappa", "κ", "{:.2f}"), ("ba", "BA", "{:.2f}"), ("auc", "AUC", "{:.2f}"),
+    ("ct_s", "Time(s)", "{:.4f}"))
+"""Rows of the subject table; BA and AUC (two-class decoders) are left out where no row has
+them (tables of the chapter scripts, multi-class decoders)."""
 
 
 def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
@@ -38,7 +41,7 @@ def summarize_subjects(rows: Sequence[Mapping]) -> list[dict]:
             entry["n_test"] = float(np.mean([r["n_test"] for r in runs]))
             entry["n_test_runs"] = "/".join(str(int(r["n_test"])) for r in runs)
         for key, _, _ in METRICS:
-            vals = np.array([r[key] for r in runs], dtype=float)
+            vals = np.array([r.get(key, np.nan) for r in runs], dtype=float)
             entry[key], entry[f"{key}_std"] = float(vals.mean()), float(vals.std())
         out.append(entry)
     avg: dict = {"subject": "Avg", "n_runs": len(rows)}
@@ -63,6 +66,8 @@ def subject_table_markdown(summary: Sequence[Mapping], title: str,
         header.append(f"Thesis ({reference.get('source', 'reference')})")
     rows = []
     for key, label, fmt in METRICS:
+        if all(np.isnan(e[key]) for e in summary):
+            continue
         cells = [label]
         for e in summary:
             cell = fmt.format(e[key])

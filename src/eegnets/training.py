@@ -4,13 +4,13 @@ leaving one subject out (``splits``).
 Before any training it checks that every held-out unit and its training part hold every
 class (``splits.resolve_protocol``: an error, or with ``data.split.on_missing_class=
 stratified`` stratified folds for that subject). ``runs: null`` gives one run per held-out
-unit (``splits.resolve_runs``). For every subject and every run (a held-out session or fold;
-under ``loso`` the subject is the held-out one and runs are seeds) it fits the projection on
-the training trials, trains
-the CNN with Lightning, keeps the best checkpoint (lowest validation loss), tests it, and
-times single-trial inference. Results go to the run directory: ``metrics.csv`` (one row per
-subject x run), ``subjects.csv`` and ``results.md`` (Table 4.2 layout),
-``confusion_matrix.png``/``.csv`` and ``checkpoints/``.
+unit (``splits.resolve_runs``). ``model.align`` and ``model.ensemble`` are the small-data
+options of ``eegnets.small_data`` (off by default). For every subject and every run (a
+held-out session or fold; under ``loso`` the subject is the held-out one and runs are seeds)
+it fits the projection on the training trials, trains the CNN with Lightning, keeps the best
+checkpoint (lowest validation loss), tests it, and times single-trial inference. Results go
+to the run directory: ``metrics.csv`` (one row per subject x run), ``subjects.csv`` and
+``results.md`` (Table 4.2 layout), ``confusion_matrix.png``/``.csv`` and ``checkpoints/``.
 """
 
 from __future__ import annotations
@@ -23,9 +23,11 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
+import torch
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import Logger
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
@@ -36,8 +38,9 @@ from bcirun.tables import write_csv
 from eegnets.datamodule import EEGDataModule
 from eegnets.decoder import EEGDecoder, inference_time_s
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
-from eegnets.metrics import scores_from_confusion
+from eegnets.metrics import balanced_accuracy, confusion_matrix, roc_auc, scores_from_confusion
 from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects
+from eegnets.small_data import align_epochs
 from eegnets.splits import held_out_units, resolve_protocol, resolve_runs, run_seed
 
 log = logging.getLogger(__name__)
@@ -69,27 +72,34 @@ def quiet_lightning() -> None:
     warnings.filterwarnings("ignore", ".*treespec, LeafSpec.*")  # Lightning vs torch 2.14
 
 
-def _logger(cfg_logger: DictConfig | None, subject: int, run: int) -> Logger | bool:
-    """The configured logger for one fit (``False``: none); W&B takes one run name."""
+def _logger(cfg_logger: DictConfig | None, subject: int, run: int, member: int = 0
+            ) -> Logger | bool:
+    """The configured logger for one fit (``False``: none); W&B takes one run name.
+    Ensemble member ``k`` > 0 logs beside member 0 as ``run-<run>_member-<k>``."""
     if cfg_logger is None or not cfg_logger.get("_target_"):
         return False
+    version = f"run-{run}" + (f"_member-{member}" if member else "")
     if "Wandb" in cfg_logger._target_:
-        return instantiate(cfg_logger, name=f"sub-{subject:02d}_run-{run}")
-    return instantiate(cfg_logger, name=f"sub-{subject:02d}", version=f"run-{run}")
+        return instantiate(cfg_logger, name=f"sub-{subject:02d}_{version}")
+    return instantiate(cfg_logger, name=f"sub-{subject:02d}", version=version)
 
 
-def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
-                 protocol: str | None = None) -> dict:
-    """Train and test one decoder for ``epochs.subject`` on run ``run`` of ``protocol``
-    (``None``: ``cfg.data.split.protocol``); returns its row."""
-    seed = run_seed(cfg.seed, epochs.subject, run)
+def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
+                protocol: str, seed: int, member: int = 0
+                ) -> tuple[EEGDecoder, EEGDataModule, L.Trainer, str | None]:
+    """Train ensemble member ``member`` (0: the only one of a plain run) of run ``run`` with
+    ``seed``; returns it, its data module, its trainer and its best checkpoint (lowest
+    validation loss; ``None`` under fast_dev_run)."""
+    name = f"sub-{epochs.subject:02d}_run-{run}" + (f"_member-{member}" if member else "")
     L.seed_everything(seed, workers=True, verbose=False)
     split = cfg.data.split
-    protocol = protocol or split.protocol
+    crop_s = cfg.model.get("crop_s")
     dm = EEGDataModule(epochs, instantiate(cfg.model.projection), protocol=protocol,
                        run=run, n_folds=split.n_folds, val_fraction=split.val_fraction,
                        batch_size=cfg.data.batch_size, seed=seed,
-                       num_workers=cfg.data.num_workers, split_seed=cfg.seed)
+                       num_workers=cfg.data.num_workers, split_seed=cfg.seed,
+                       crop_samples=None if crop_s is None else int(round(crop_s * epochs.sfreq)),
+                       n_crops=int(cfg.model.get("n_crops") or 1))
     dm.setup("fit")
     decoder = EEGDecoder(
         ch_names=epochs.ch_names, class_names=epochs.class_names, sfreq=epochs.sfreq,
@@ -101,25 +111,67 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
         class_weights=dm.class_weights() if cfg.data.balance_classes else None,
         paradigm=OmegaConf.to_container(cfg.data.paradigm, resolve=True))
     decoder.set_projection(dm.projection.filters_, dm.projection.offset_)
-    ckpt = ModelCheckpoint(dirpath=output_dir / "checkpoints",
-                           filename=f"sub-{epochs.subject:02d}_run-{run}",
+    ckpt = ModelCheckpoint(dirpath=output_dir / "checkpoints", filename=name,
                            monitor="val_loss", mode="min", save_top_k=1,
                            enable_version_counter=False)
     trainer = instantiate(cfg.trainer, callbacks=[ckpt],
-                          logger=_logger(cfg.get("logger"), epochs.subject, run),
+                          logger=_logger(cfg.get("logger"), epochs.subject, run, member),
                           plugins=[AtomicCheckpointIO()], default_root_dir=str(output_dir))
     trainer.fit(decoder, datamodule=dm)
-    best = ckpt.best_model_path or None  # None under fast_dev_run (no checkpointing)
-    trainer.test(decoder, datamodule=dm, ckpt_path=best, verbose=False)
-    scores = scores_from_confusion(decoder.test_confusion_)
-    ct = inference_time_s(decoder.cpu(), epochs.X[dm.test_idx])
+    return decoder, dm, trainer, ckpt.best_model_path or None
+
+
+def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
+                 protocol: str | None = None) -> dict:
+    """Train and test one decoder for ``epochs.subject`` on run ``run`` of ``protocol``
+    (``None``: ``cfg.data.split.protocol``); returns its row.
+
+    ``model.ensemble`` K > 1 (``eegnets.small_data``) trains K decoders on the same test
+    split (member k seeded ``seed + 1_000_003 k``, which also draws its validation share),
+    averages their class probabilities on the test trials and decides once; member 0 is
+    the plain decoder and keeps its checkpoint name. With ``model.crop_s`` a test trial's
+    probabilities are the mean over its sliding crops (and members)."""
+    seed = run_seed(cfg.seed, epochs.subject, run)
+    split = cfg.data.split
+    protocol = protocol or split.protocol
+    n_members = int(cfg.model.get("ensemble") or 1)
+    if n_members < 1:
+        raise ValueError(f"model.ensemble must be >= 1 (or null), got {n_members}")
+    decoder, dm, trainer, best = _fit_member(cfg, epochs, run, output_dir, protocol, seed)
+    if n_members == 1 and dm.crop_samples is None:
+        trainer.test(decoder, datamodule=dm, ckpt_path=best, verbose=False)
+        confusion = decoder.test_confusion_
+        true, target_prob = decoder.test_true_, decoder.test_target_prob_
+        ct = inference_time_s(decoder.cpu(), epochs.X[dm.test_idx])
+    else:
+        members = [(decoder, best)] + [
+            _fit_member(cfg, epochs, run, output_dir, protocol, seed + 1_000_003 * k, k)[::3]
+            for k in range(1, n_members)]
+        X_test = dm.examples(dm.test_idx)[0]  # (n x crops, C, T'), an epoch's crops together
+        n_views = n_members * (dm.n_crops if dm.crop_samples is not None else 1)
+        probs, ct = 0.0, 0.0
+        for member, path in members:
+            if path:
+                member.load_state_dict(torch.load(path, weights_only=False)["state_dict"])
+            member = member.cpu()
+            p = member.predict_proba(X_test).reshape(len(dm.test_idx), -1, len(epochs.class_names))
+            probs = probs + p.sum(dim=1) / n_views
+            ct += inference_time_s(member, X_test) * (n_views // n_members)
+        pred = decoder.decide(probs).numpy()
+        true, target_prob = epochs.y[dm.test_idx], probs[:, -1].numpy()
+        confusion = confusion_matrix(true, pred, len(epochs.class_names))
+    scores = scores_from_confusion(confusion)
+    # AUC of the last class' probability (P300: "target"), for two-class decoders
+    two_class = len(epochs.class_names) == 2 and len(np.unique(true)) == 2
+    auc = roc_auc(true, target_prob) if two_class else float("nan")
     held_out = (int(epochs.session[dm.test_idx][0]) if protocol == "session"
                 else epochs.subject if protocol == "loso" else run % split.n_folds)
     return {"subject": epochs.subject, "run": run, "seed": seed, "protocol": protocol,
             "held_out": held_out,
             "n_fit": len(dm.fit_idx), "n_val": len(dm.val_idx), "n_test": len(dm.test_idx),
-            **scores.as_dict(), "ct_s": ct, "checkpoint": best or "",
-            "confusion": decoder.test_confusion_}
+            **scores.as_dict(), "ba": balanced_accuracy(confusion), "auc": auc,
+            "ct_s": ct, "checkpoint": best or "",
+            "confusion": confusion}
 
 
 def _plan_text(plan: list[tuple[SubjectEpochs, str, int]], n_subjects: int) -> str:
@@ -143,6 +195,7 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
     split = cfg.data.split
     units = evaluation_units([load_subject_epochs(source, s, paradigm) for s in tqdm(
         subjects, desc="data", unit="subject")], split.protocol)
+    units = [align_epochs(e, cfg.model.get("align")) for e in units]  # small_data; null: none
     plan = []  # (epochs, protocol, runs) per unit, all checked before the first fit
     for epochs in units:
         protocol = resolve_protocol(epochs, split.protocol, split.n_folds,
@@ -166,14 +219,17 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
         "reference") else None
     title = f"{cfg.model.name} on {cfg.data.name}: {_plan_text(plan, len(subjects))}"
     table = subject_table_markdown(summary, title, reference)
-    write_csv(output_dir / "metrics.csv", rows)
-    write_csv(output_dir / "subjects.csv", summary)
-    atomic_write_text(output_dir / "results.md", table)
     class_names = list(paradigm.classes)
-    cols = class_names + ["rejected"]
-    write_csv(output_dir / "confusion_matrix.csv",
-              [{"true": c, **dict(zip(cols, map(int, confusion[i]), strict=True))}
-               for i, c in enumerate(class_names)])
-    plot_confusion(confusion, class_names, output_dir / "confusion_matrix.png", title,
-                   show_rejected=cfg.data.reject_threshold is not None)
+    # Under DDP (trainer=ddp) every rank gets here with the same gathered test scores;
+    # rank zero writes them.
+    if getattr(rank_zero_only, "rank", 0) == 0:
+        write_csv(output_dir / "metrics.csv", rows)
+        write_csv(output_dir / "subjects.csv", summary)
+        atomic_write_text(output_dir / "results.md", table)
+        cols = class_names + ["rejected"]
+        write_csv(output_dir / "confusion_matrix.csv",
+                  [{"true": c, **dict(zip(cols, map(int, confusion[i]), strict=True))}
+                   for i, c in enumerate(class_names)])
+        plot_confusion(confusion, class_names, output_dir / "confusion_matrix.png", title,
+                       show_rejected=cfg.data.reject_threshold is not None)
     return ExperimentResult(rows, summary, confusion, class_names, table)

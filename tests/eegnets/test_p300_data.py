@@ -207,4 +207,6 @@ def test_p300_files_train_one_epoch_through_train_py(p300_root, tmp_path):
         rows = list(csv.DictReader(f))
     assert [int(r["subject"]) for r in rows] == [1, 2]
     assert all(r["held_out"] == "1" and int(r["n_test"]) > 0 for r in rows)
-    assert "p300_files" in (out / "results.md").read_text()
+    assert all(0.0 <= float(r["auc"]) <= 1.0 and 0.0 <= float(r["ba"]) <= 1.0 for r in rows)
+    text = (out / "results.md").read_text()
+    assert "p300_files" in text and "| AUC |" in text and "| BA |" in text

@@ -80,18 +80,28 @@ class SyntheticEEG(ABC):
     (``_task_profile``) and the task-related signal (``_task_signal``). Every draw comes
     from ``numpy.random.default_rng([seed, subject(, session)])``, so a recording depends
     only on (seed, subject, session) and on the configuration.
+
+    ``session_drift`` (default 0: none) makes sessions of one subject differ as real
+    sessions do (electrodes re-applied, another day): each session draws, from its own
+    ``default_rng([seed, subject, session, 1])``, per-channel amplifier gains
+    ``lognormal(0, session_drift)`` applied to the whole recording, and the paradigm's
+    :meth:`_drift_profile` perturbs the task profile. With 0 nothing extra is drawn, so the
+    recordings are bit-identical to those without the option.
     """
 
     paradigm: str = ""
 
     def __init__(self, n_subjects: int = 10, n_sessions: int = 5, trials_per_session: int = 30,
                  snr: float = 1.0, sfreq: float = THESIS_SFREQ_HZ, seed: int = 0,
-                 background: Background | dict | None = None) -> None:
+                 background: Background | dict | None = None,
+                 session_drift: float = 0.0) -> None:
         if n_subjects < 1 or n_sessions < 1 or trials_per_session < 1:
             raise ValueError("n_subjects, n_sessions and trials_per_session must be >= 1, got "
                              f"{n_subjects}, {n_sessions}, {trials_per_session}")
         if snr < 0:
             raise ValueError(f"snr must be >= 0, got {snr}")
+        if session_drift < 0:
+            raise ValueError(f"session_drift must be >= 0, got {session_drift}")
         if sfreq < 4 * 24:
             raise ValueError(f"sfreq must be at least 96 Hz for the 8-24 Hz rhythms, got {sfreq}")
         self.n_subjects = n_subjects
@@ -100,6 +110,7 @@ class SyntheticEEG(ABC):
         self.snr = snr
         self.sfreq = float(sfreq)
         self.seed = seed
+        self.session_drift = float(session_drift)
         self.background = (background if isinstance(background, Background)
                            else Background(**(background or {})))
         self.channels = THESIS_CHANNELS
@@ -140,9 +151,16 @@ class SyntheticEEG(ABC):
     def _session(self, subject: int, session: int, head: SubjectHead,
                  profile: dict) -> mne.io.BaseRaw:
         rng = np.random.default_rng([self.seed, subject, session])
+        gains = np.ones(len(self.channels))
+        if self.session_drift > 0:
+            drift_rng = np.random.default_rng([self.seed, subject, session, 1])
+            gains = drift_rng.lognormal(0.0, self.session_drift, len(self.channels))
+            profile = self._drift_profile(profile, drift_rng)
         events, duration_s = self._schedule(rng)
         n = int(round(duration_s * self.sfreq))
         data_uv = self._background(n, head, rng) + self._task_signal(n, events, head, profile, rng)
+        if self.session_drift > 0:
+            data_uv *= gains[:, None]
         info = mne.create_info(list(self.channels), self.sfreq, ch_types="eeg")
         info["subject_info"] = {"his_id": f"sub-{subject:02d}"}
         raw = mne.io.RawArray(data_uv * 1e-6, info, verbose="error")
@@ -188,6 +206,10 @@ class SyntheticEEG(ABC):
             amp = bg.blink_uv * rng.uniform(0.6, 1.5)
             out[:, start:start + width] += weights[:, None] * amp * shape[: n - start]
         return out
+
+    def _drift_profile(self, profile: dict, rng: np.random.Generator) -> dict:
+        """The task profile of one session under ``session_drift``; by default unchanged."""
+        return profile
 
     @abstractmethod
     def _task_profile(self, rng: np.random.Generator, head: SubjectHead) -> dict:

@@ -29,6 +29,9 @@ class SyntheticMotorImagery(SyntheticEEG):
     background at the electrode above its source. ``erd_depth``: mean fractional amplitude
     drop during imagery (drawn per subject around it, and scaled per trial by the quality of
     the imagery, so that some subjects and some trials are poor, as in real recordings).
+    With ``session_drift`` > 0 (see :class:`~eegnets.synthetic.base.SyntheticEEG`) each
+    session also rescales the ERD depth by ``lognormal(0, session_drift)`` and each motor
+    source's spatial pattern channel-wise by ``lognormal(0, session_drift)``.
     """
 
     paradigm = "mi"
@@ -63,6 +66,13 @@ class SyntheticMotorImagery(SyntheticEEG):
             "erd_latency_s": rng.uniform(0.3, 0.8),
             "patterns": {ch: head.project(head.source_under(ch)) for ch in _MOTOR_SOURCES},
         }
+
+    def _drift_profile(self, profile: dict, rng: np.random.Generator) -> dict:
+        drift = self.session_drift
+        depth = float(np.clip(profile["depth"] * rng.lognormal(0.0, drift), 0.0, 0.95))
+        patterns = {ch: w * rng.lognormal(0.0, drift, w.shape)
+                    for ch, w in profile["patterns"].items()}
+        return {**profile, "depth": depth, "patterns": patterns}
 
     def _schedule(self, rng: np.random.Generator) -> tuple[list[Event], float]:
         labels = rng.permutation(np.resize(np.array(self.classes), self.trials_per_session))

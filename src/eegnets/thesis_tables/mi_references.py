@@ -1,41 +1,88 @@
-"""The thesis' CSP + CNN against the public reference decoders (pyRiemann tangent space,
+"""The thesis' CSP + CNN against the reference decoders (CSP + LDA, the Riemannian tangent
+space of pyRiemann or, without pyRiemann, :func:`eegnets.reference.tangent_space_lr`,
 braindecode ShallowFBCSPNet) on the same folds of one MI dataset, with the per-subject
 difference in accuracy.
 
 Every row is trained and tested on the same subjects, protocol, folds and seeds
-(:func:`eegnets.tables.run_rows`). The difference is CA(CSP + CNN) - CA(reference) in
-percentage points of the per-subject means: mean ± std over subjects, range, wins/losses and
-a two-sided Wilcoxon signed-rank p over subjects. CSP + CNN keeps the thesis' "no MI"
-rejection (4.3.1.3: a rejected trial is an error), which the references do not have;
-``data.reject_threshold=null`` compares plain argmax decisions.
+(:func:`eegnets.tables.run_rows`); ``variants`` add CSP + CNN rows with extra Hydra
+overrides (the small-data options of ``eegnets.small_data``), on the same folds. The
+difference is CA(CSP + CNN) - CA(reference) in percentage points of the per-subject means:
+mean ± std over subjects, range, wins/losses and a two-sided Wilcoxon signed-rank p over
+subjects, against every reference and against the best one (highest mean CA). CSP + CNN
+keeps the thesis' "no MI" rejection (4.3.1.3: a rejected trial is an error), which the
+references do not have; ``data.reject_threshold=null`` compares plain argmax decisions.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from scipy.stats import wilcoxon
 
 from bcirun.cli import RunOutputs
+from eegnets.reference import csp_lda, tangent_space_lr
 from eegnets.tables import METRICS, Row, comparison_table, reference_rows, run_rows, subject_means
 
 DEFAULT_OUT = "outputs/bench_mi_references"
+CSP_LDA = Row("MI", "CSP + LDA (reference)", {}, make=lambda e: csp_lda())
+TANGENT_SPACE = Row("MI", "Tangent space (numpy, reference)", {},
+                    make=lambda e: tangent_space_lr())
+BEST = "best reference"
+
+
+def window_overrides(tmin_s: float | None, tmax_s: float | None) -> list[str]:
+    """Hydra overrides of the epoch window after the cue (``None``: the paradigm's)."""
+    return [*([f"data.paradigm.tmin_s={tmin_s}"] if tmin_s is not None else []),
+            *([f"data.paradigm.tmax_s={tmax_s}"] if tmax_s is not None else [])]
+
+
+def parse_variants(items: Sequence[str]) -> dict[str, list[str]]:
+    """``["EA=model.align=euclidean", "wd=model.optimizer.weight_decay=0.1,runs=5"]`` ->
+    ``{"CSP + CNN, EA": [...], ...}``: a name, ``=``, comma-separated Hydra overrides."""
+    out = {}
+    for item in items:
+        name, sep, rest = item.partition("=")
+        if not sep or not name or "=" not in rest:
+            raise ValueError(f"--variant must be NAME=KEY=VALUE[,KEY=VALUE...], got {item!r}")
+        out[f"CSP + CNN, {name}"] = [o for o in rest.split(",") if o]
+    return out
 
 
 def differences(results: Sequence[dict], ours: str, references: Sequence[str]) -> list[dict]:
-    """Per reference: CA and kappa of ``ours`` minus the reference's, over subject means."""
+    """Per reference, and against the best reference (highest mean CA over subjects, named
+    in ``best``): CA and kappa of ``ours`` minus the reference's over subject means, with
+    the per-subject CA differences in subject order (``per_subject``)."""
     names = [ours, *references]
     ca, kappa = (subject_means(results, "MI", names, k) for k in ("ca", "kappa"))
+    best = 1 + int(np.argmax(ca[:, 1:].mean(axis=0)))
     out = []
-    for j, ref in enumerate(references, start=1):
+    for j, ref in [*enumerate(references, start=1), (best, BEST)]:
         d = ca[:, 0] - ca[:, j]
         p = wilcoxon(d).pvalue if np.count_nonzero(d) else 1.0
-        out.append({"reference": ref, "ca_diff_pp": float(d.mean()), "ca_diff_std": float(
-            d.std()), "ca_diff_min": float(d.min()), "ca_diff_max": float(d.max()),
-            "wins": int((d > 0).sum()), "losses": int((d < 0).sum()), "n_subjects": len(d),
-            "wilcoxon_p": float(p), "kappa_diff": float((kappa[:, 0] - kappa[:, j]).mean())})
+        out.append({"ours": ours, "reference": ref, "best": names[best] if ref == BEST else "",
+                    "ca_diff_pp": float(d.mean()), "ca_diff_std": float(d.std()),
+                    "ca_diff_min": float(d.min()), "ca_diff_max": float(d.max()),
+                    "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
+                    "n_subjects": len(d), "wilcoxon_p": float(p),
+                    "kappa_diff": float((kappa[:, 0] - kappa[:, j]).mean()),
+                    "per_subject": " ".join(f"{v:+.1f}" for v in d)})
+    return out
+
+
+def variant_differences(results: Sequence[dict], plain: str, variants: Sequence[str]
+                        ) -> list[dict]:
+    """Per variant: CA of the variant minus the plain recipe's, per subject, same folds."""
+    out = []
+    for v in variants:
+        ca = subject_means(results, "MI", [v, plain], "ca")
+        d = ca[:, 0] - ca[:, 1]
+        p = wilcoxon(d).pvalue if np.count_nonzero(d) else 1.0
+        out.append({"variant": v, "ca_diff_pp": float(d.mean()), "ca_diff_std": float(d.std()),
+                    "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
+                    "wilcoxon_p": float(p), "per_subject": " ".join(f"{x:+.1f}" for x in d)})
     return out
 
 
@@ -48,40 +95,61 @@ def mi_references(args: argparse.Namespace) -> RunOutputs:
     args : argparse.Namespace
         ``data`` (an MI data description), ``root`` (its ``data.root`` or ``None``),
         ``experiment``, ``subjects``, ``runs``, ``seed``, ``protocol`` (``None``: the data
-        description's), ``override`` (Hydra overrides) and ``out``.
+        description's), ``tmin``/``tmax`` (the window after the cue in s, ``None``: the
+        paradigm's), ``variant`` (``NAME=OVERRIDES`` items, :func:`parse_variants`),
+        ``override`` (Hydra overrides of every row) and ``out``.
 
     Returns
     -------
     RunOutputs
-        ``rows.csv``, ``differences.csv`` and ``table.md``; printed: the table, one line per
-        reference and the machine-readable ``diff <reference>: <mean> pp`` lines.
-
-    Raises
-    ------
-    SystemExit
-        When no reference decoder is installed.
+        ``rows.csv``, ``differences.csv``, ``variants.csv`` and ``table.md``; printed: the
+        table, one line per (CSP + CNN row, reference) with the per-subject differences, one
+        per variant against the plain recipe, and the machine-readable
+        ``diff <reference>: <mean> pp`` lines of the plain recipe.
     """
-    references, notes = reference_rows(["MI"])
+    public, notes = reference_rows(["MI"])
+    if not any(r.runnable for r in public if r.name.startswith("Riemann")):
+        public = (*public, TANGENT_SPACE)
+        notes.append(f"MI {TANGENT_SPACE.name}: the same pipeline as the Riemann row, run "
+                     "in its place")
+    references = (CSP_LDA, *public)
     runnable = [r for r in references if r.runnable]
-    if not runnable:
-        raise SystemExit("no reference decoder installed: " + "; ".join(notes))
     ours = Row("MI", "CSP + CNN", {}, experiment=args.experiment)
+    variants = parse_variants(getattr(args, "variant", None) or [])
+    window = window_overrides(getattr(args, "tmin", None), getattr(args, "tmax", None))
     overrides = [f"data={args.data}", f"runs={args.runs}",
                  f"data.subjects=[{','.join(map(str, args.subjects))}]",
                  *([f"data.root={args.root}"] if args.root else []),
                  *([f"data.split.protocol={args.protocol}"] if args.protocol else []),
-                 *args.override]
+                 *window, *args.override]
     results = run_rows([ours, *runnable], overrides, args.subjects, args.runs, args.seed,
                        args.out)
-    _, md = comparison_table([ours, *references], results, (*METRICS, "ct_s"))
-    diffs = differences(results, ours.name, [r.name for r in runnable])
+    for name, extra in variants.items():  # same folds: the split depends on seed and data only
+        row = Row("MI", name, {}, experiment=args.experiment)
+        results += run_rows([row], [*overrides, *extra], args.subjects, args.runs, args.seed,
+                            Path(args.out) / f"variant_{len(results)}")
+    variant_rows = [Row("MI", name, {}, experiment=args.experiment) for name in variants]
+    _, md = comparison_table([ours, *variant_rows, *references], results, (*METRICS, "ct_s"))
+    ref_names = [r.name for r in runnable]
+    diffs = [d for name in [ours.name, *variants]
+             for d in differences(results, name, ref_names)]
+    vs_plain = variant_differences(results, ours.name, list(variants))
+    window_text = (f", window {getattr(args, 'tmin', None) or 'paradigm'}-"
+                   f"{getattr(args, 'tmax', None) or 'paradigm'} s")
     lines = [f"\n{args.data}, subjects {args.subjects}, {args.runs} runs, protocol "
-             f"{args.protocol or 'of the data description'}\n\n{md}"]
+             f"{args.protocol or 'of the data description'}{window_text}\n\n{md}"]
     lines += [f"note: {note}" for note in notes]
-    lines += [f"{ours.name} - {d['reference']}: {d['ca_diff_pp']:+.2f} (±{d['ca_diff_std']:.2f}) "
+    lines += [f"{d['ours']} - {d['reference']}{' (' + d['best'] + ')' if d['best'] else ''}: "
+              f"{d['ca_diff_pp']:+.2f} (±{d['ca_diff_std']:.2f}) "
               f"pp CA [{d['ca_diff_min']:+.1f}, {d['ca_diff_max']:+.1f}], kappa "
               f"{d['kappa_diff']:+.3f}, {d['wins']} wins / {d['losses']} losses over "
-              f"{d['n_subjects']} subjects, Wilcoxon p = {d['wilcoxon_p']:.3f}" for d in diffs]
-    lines += [f"diff {d['reference']}: {d['ca_diff_pp']:+.2f} pp" for d in diffs]
-    return RunOutputs(tables={"rows.csv": results, "differences.csv": diffs},
+              f"{d['n_subjects']} subjects, Wilcoxon p = {d['wilcoxon_p']:.3f}; per subject "
+              f"{d['per_subject']}" for d in diffs]
+    lines += [f"{v['variant']} - {ours.name}: {v['ca_diff_pp']:+.2f} (±{v['ca_diff_std']:.2f}) "
+              f"pp CA, {v['wins']} wins / {v['losses']} losses, Wilcoxon p = "
+              f"{v['wilcoxon_p']:.3f}; per subject {v['per_subject']}" for v in vs_plain]
+    lines += [f"diff {d['reference']}: {d['ca_diff_pp']:+.2f} pp" for d in diffs
+              if d["ours"] == ours.name]
+    return RunOutputs(tables={"rows.csv": results, "differences.csv": diffs,
+                              **({"variants.csv": vs_plain} if vs_plain else {})},
                       texts={"table.md": md}, printed="\n".join(lines))
