@@ -88,7 +88,73 @@ def session_of_run(runs: Sequence[int | str],
     return {str(r): session_of[str(r)] for r in runs}
 
 
-class RecordingFiles:
+class RecordingFileSet:
+    """The files of a recording source: ``root``, a ``pattern`` with ``{subject}`` and
+    ``{run}`` fields, the ``runs`` (one file each), the subjects, event renaming and the
+    grouping of files into sessions. Subclasses read one file (``_read``).
+    """
+
+    def __init__(self, root: str | Path, pattern: str, runs: Sequence[int | str],
+                 n_subjects: int | None, subject_ids: Sequence[int] | None,
+                 events: Mapping[str, Mapping[str, str]] | None,
+                 sessions: Mapping[str, Sequence[int | str]] | None) -> None:
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise FileNotFoundError(f"data root {self.root} is not a folder; pass the dataset's "
+                                    "folder as data.root=PATH")
+        if (n_subjects is None) == (subject_ids is None):
+            raise ValueError("give exactly one of n_subjects and subject_ids")
+        if not runs:
+            raise ValueError("runs is empty: name at least one run (file) per subject")
+        self.pattern = pattern
+        self.runs = list(runs)
+        self._subjects = (list(range(1, n_subjects + 1)) if n_subjects is not None
+                          else [int(s) for s in subject_ids])
+        self.events = {str(k): dict(v) for k, v in (events or {}).items()}
+        self._session_of = session_of_run(self.runs, sessions) if sessions else None
+
+    @property
+    def subjects(self) -> list[int]:
+        return list(self._subjects)
+
+    def session_names(self, subject: int) -> list[str] | None:
+        """The session of each file of ``load(subject)``, in order; ``None`` without
+        ``sessions`` (one session per file)."""
+        if self._session_of is None:
+            return None
+        return [self._session_of[str(run)] for run in self.runs]
+
+    def path(self, subject: int, run: int | str) -> Path:
+        return self.root / self.pattern.format(subject=subject, run=run)
+
+    def load(self, subject: int) -> list[mne.io.BaseRaw]:
+        """One ``Raw`` per run of ``subject``."""
+        if subject not in self._subjects:
+            raise ValueError(f"subject {subject} is not among {self._subjects[:5]}...")
+        return [self._read(subject, run) for run in self.runs]
+
+    def existing_path(self, subject: int, run: int | str) -> Path:
+        """The file of ``subject``'s ``run``; a missing one is an error naming the pattern."""
+        path = self.path(subject, run)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file (subject {subject}, run {run}, "
+                                    f"pattern {self.pattern!r} under data.root {self.root})")
+        return path
+
+    def rename_events(self, raw: mne.io.BaseRaw, run: int | str) -> None:
+        """Rename ``raw``'s annotations by ``events`` (``"*"`` for every run), in place."""
+        rename = {**self.events.get(_ALL_RUNS, {}), **self.events.get(str(run), {})}
+        if rename:
+            ann = raw.annotations
+            raw.set_annotations(mne.Annotations(
+                ann.onset, ann.duration, [rename.get(d, d) for d in ann.description],
+                orig_time=ann.orig_time))
+
+    def _read(self, subject: int, run: int | str) -> mne.io.BaseRaw:
+        raise NotImplementedError
+
+
+class RecordingFiles(RecordingFileSet):
     """Subjects' recordings in files under ``root``.
 
     ``pattern``: path of one file relative to ``root`` with ``{subject}`` and ``{run}``
@@ -113,50 +179,14 @@ class RecordingFiles:
                  strip_channel_chars: str = "", channel_types: Mapping[str, str] | None = None,
                  labels: Mapping | None = None,
                  sessions: Mapping[str, Sequence[int | str]] | None = None) -> None:
-        self.root = Path(root)
-        if not self.root.is_dir():
-            raise FileNotFoundError(f"data root {self.root} is not a folder; pass the dataset's "
-                                    "folder as data.root=PATH")
-        if (n_subjects is None) == (subject_ids is None):
-            raise ValueError("give exactly one of n_subjects and subject_ids")
-        if not runs:
-            raise ValueError("runs is empty: name at least one run (file) per subject")
-        self.pattern = pattern
-        self.runs = list(runs)
-        self._subjects = (list(range(1, n_subjects + 1)) if n_subjects is not None
-                          else [int(s) for s in subject_ids])
-        self.events = {str(k): dict(v) for k, v in (events or {}).items()}
+        super().__init__(root, pattern, runs, n_subjects, subject_ids, events, sessions)
         self.channel_aliases = dict(channel_aliases or {})
         self.strip_channel_chars = strip_channel_chars
         self.channel_types = dict(channel_types or {})
         self.labels = dict(labels) if labels else None
-        self._session_of = session_of_run(self.runs, sessions) if sessions else None
-
-    @property
-    def subjects(self) -> list[int]:
-        return list(self._subjects)
-
-    def session_names(self, subject: int) -> list[str] | None:
-        """The session of each file of ``load(subject)``, in order; ``None`` without
-        ``sessions`` (one session per file)."""
-        if self._session_of is None:
-            return None
-        return [self._session_of[str(run)] for run in self.runs]
-
-    def path(self, subject: int, run: int | str) -> Path:
-        return self.root / self.pattern.format(subject=subject, run=run)
-
-    def load(self, subject: int) -> list[mne.io.BaseRaw]:
-        """One ``Raw`` per run of ``subject``, channels renamed, events renamed."""
-        if subject not in self._subjects:
-            raise ValueError(f"subject {subject} is not among {self._subjects[:5]}...")
-        return [self._read(subject, run) for run in self.runs]
 
     def _read(self, subject: int, run: int | str) -> mne.io.BaseRaw:
-        path = self.path(subject, run)
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such file (subject {subject}, run {run}, "
-                                    f"pattern {self.pattern!r} under data.root {self.root})")
+        path = self.existing_path(subject, run)
         raw = mne.io.read_raw(path, preload=True, verbose="error")
         unknown = sorted(set(self.channel_types) - set(raw.ch_names))
         if unknown:
@@ -165,12 +195,7 @@ class RecordingFiles:
         raw.set_channel_types(self.channel_types, verbose="error")
         raw.rename_channels(standard_channel_names(raw.ch_names, self.channel_aliases,
                                                    self.strip_channel_chars))
-        rename = {**self.events.get(_ALL_RUNS, {}), **self.events.get(str(run), {})}
-        if rename:
-            ann = raw.annotations
-            raw.set_annotations(mne.Annotations(
-                ann.onset, ann.duration, [rename.get(d, d) for d in ann.description],
-                orig_time=ann.orig_time))
+        self.rename_events(raw, run)
         if self.labels and str(run) in {str(r) for r in self.labels.get("runs", self.runs)}:
             labels_path = self.root / self.labels["pattern"].format(subject=subject, run=run)
             if not labels_path.is_file():

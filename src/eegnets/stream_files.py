@@ -35,11 +35,10 @@ import mne
 import numpy as np
 
 from eegnets.montage import template_montage
-from eegnets.recordings import session_of_run, standard_channel_names
+from eegnets.recordings import RecordingFileSet, standard_channel_names
 
 log = logging.getLogger(__name__)
 
-_ALL_RUNS = "*"
 _VOLTS_PER_UNIT = {"v": 1.0, "volt": 1.0, "volts": 1.0,
                    "mv": 1e-3, "millivolt": 1e-3, "millivolts": 1e-3,
                    "uv": 1e-6, "\u00b5v": 1e-6, "\u03bcv": 1e-6, "microvolt": 1e-6,
@@ -413,7 +412,7 @@ _READERS: dict[str, Callable[..., mne.io.RawArray]] = {
     ".xdf": read_xdf, ".xdfz": read_xdf, ".csv": read_lsl_csv}
 
 
-class StreamRecordings:
+class StreamRecordings(RecordingFileSet):
     """Subjects' LSL recordings (XDF or CSV exports) in files under ``root``: a
     ``RecordingSource`` like ``eegnets.recordings.RecordingFiles``.
 
@@ -449,14 +448,7 @@ class StreamRecordings:
                  channel_aliases: Mapping[str, str] | None = None,
                  strip_channel_chars: str = "", options: Mapping | None = None,
                  sessions: Mapping[str, Sequence[int | str]] | None = None) -> None:
-        self.root = Path(root)
-        if not self.root.is_dir():
-            raise FileNotFoundError(f"data root {self.root} is not a folder; pass the "
-                                    "recordings' folder as data.root=PATH")
-        if (n_subjects is None) == (subject_ids is None):
-            raise ValueError("give exactly one of n_subjects and subject_ids")
-        if not runs:
-            raise ValueError("runs is empty: name at least one run (file) per subject")
+        super().__init__(root, pattern, runs, n_subjects, subject_ids, events, sessions)
         suffix = Path(pattern).suffix.lower()
         if suffix not in _READERS:
             raise ValueError(f"pattern {pattern!r}: suffix {suffix!r} is not one of "
@@ -470,43 +462,8 @@ class StreamRecordings:
         if unknown:
             raise ValueError(f"option(s) {unknown} are not options of {self.reader.__name__} "
                              f"(it takes {sorted(allowed)})")
-        self.pattern = pattern
-        self.runs = list(runs)
-        self._subjects = (list(range(1, n_subjects + 1)) if n_subjects is not None
-                          else [int(s) for s in subject_ids])
-        self.events = {str(k): dict(v) for k, v in (events or {}).items()}
-        self._session_of = session_of_run(self.runs, sessions) if sessions else None
-
-    @property
-    def subjects(self) -> list[int]:
-        return list(self._subjects)
-
-    def session_names(self, subject: int) -> list[str] | None:
-        """The session of each file of ``load(subject)``, in order (``RecordingSource``);
-        ``None`` without ``sessions``."""
-        if self._session_of is None:
-            return None
-        return [self._session_of[str(run)] for run in self.runs]
-
-    def path(self, subject: int, run: int | str) -> Path:
-        return self.root / self.pattern.format(subject=subject, run=run)
-
-    def load(self, subject: int) -> list[mne.io.BaseRaw]:
-        """One ``Raw`` per run of ``subject``, markers renamed by ``events``."""
-        if subject not in self._subjects:
-            raise ValueError(f"subject {subject} is not among {self._subjects[:5]}...")
-        return [self._read(subject, run) for run in self.runs]
 
     def _read(self, subject: int, run: int | str) -> mne.io.BaseRaw:
-        path = self.path(subject, run)
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such file (subject {subject}, run {run}, "
-                                    f"pattern {self.pattern!r} under data.root {self.root})")
-        raw = self.reader(path, **self.options)
-        rename = {**self.events.get(_ALL_RUNS, {}), **self.events.get(str(run), {})}
-        if rename:
-            ann = raw.annotations
-            raw.set_annotations(mne.Annotations(
-                ann.onset, ann.duration, [rename.get(d, d) for d in ann.description],
-                orig_time=ann.orig_time))
+        raw = self.reader(self.existing_path(subject, run), **self.options)
+        self.rename_events(raw, run)
         return raw
