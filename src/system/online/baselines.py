@@ -98,7 +98,7 @@ from system.grasping.predictors import best_rectangle
 from system.grasping.scene import GraspScene
 from system.grasping.settings import TrialSettings
 from system.grasping.trial import TrialResult, run_execution
-from system.online.records import METHODS, EventLog, StageRecord, TrialRecord
+from system.online.records import METHODS, EventLog, StageRecord, TrialRecord, mean_or_none
 from system.robot.errors import RobotError
 from system.robot.trajectory import quintic_duration_s
 
@@ -292,10 +292,6 @@ class _Positioning:
             prev = i
 
 
-def _mean(values: list[float]) -> float | None:
-    return float(np.mean(values)) if values else None
-
-
 def run_baseline_trial(method: str, scene: GraspScene, subject: int, trial: int,
                        rng: np.random.Generator, log: EventLog,
                        decoders: Decoders | None = None,
@@ -400,9 +396,9 @@ def run_baseline_trial(method: str, scene: GraspScene, subject: int, trial: int,
         method=method, subject=subject, trial=trial, success=success,
         bci_correct=bool(bci_correct), online_success=bool(bci_correct and success),
         total_s=float(t), stages=stages,
-        sse_pct=_mean([m.sse_pct for _, m in metrics]),
+        sse_pct=mean_or_none([m.sse_pct for _, m in metrics]),
         settling_s=settling,
-        overshoot_pct=_mean([m.overshoot_pct for _, m in metrics]),
+        overshoot_pct=mean_or_none([m.overshoot_pct for _, m in metrics]),
         windows=run.windows, windows_correct=run.windows_correct,
         reason=None if success else (result.reason if result is not None else pos_reason))
     if not success:

@@ -20,10 +20,10 @@ from tqdm import tqdm
 from bcirun.cli import RunOutputs
 from system.grasping.perception import DetectorPerception, SimulatorTruth
 from system.grasping.predictors import GroundTruthRectangles, OOGNetPredictor
-from system.grasping.scene import LAYOUTS, generated_scene
+from system.grasping.scene import LAYOUTS
 from system.online.baselines import run_baseline_trial
 from system.online.records import METHODS, EventLog, TrialRecord, read_records
-from system.online.runner import TARGET_CLASSES, SubjectKit, run_subject_trials
+from system.online.runner import SubjectKit, log_path, run_subject_trials, trial_scene
 from system.online.session import OnlineSettings
 from system.online.tables import failure_counts, markdown, table_4_6, table_4_7, table_4_8
 from system.online.user import UserModel
@@ -71,16 +71,14 @@ def run_methods(args: argparse.Namespace, log_dir: Path) -> list[TrialRecord]:
                     records += recs
                     continue
                 for k in range(args.trials):
-                    layout = args.layouts[k % len(args.layouts)]
-                    scene = generated_scene(layout, TARGET_CLASSES[k % len(TARGET_CLASSES)],
-                                            args.seed, key=(subject, k))
+                    scene = trial_scene(args.layouts, args.seed, subject, k)
                     log = EventLog()
                     try:
                         rec = run_baseline_trial(method, scene, subject, k, np.random.default_rng(
                             [args.seed, subject, k, 3]), log, settings=settings.grasp)
                     finally:
                         scene.close()
-                    log.write(log_dir / method / f"sub-{subject:02d}_trial-{k:02d}.jsonl")
+                    log.write(log_path(log_dir / method, subject, k))
                     records.append(rec)
                     bar.update()
     return records
@@ -100,9 +98,10 @@ def online_tables(args: argparse.Namespace) -> RunOutputs:
         raise FileNotFoundError(f"no trial logs (*/*.jsonl) under {log_dir}")
     records = read_records(paths)  # the tables always come from the logs
     text = markdown(records)
+    failures = failure_counts(records)
     return RunOutputs(
         tables={"table_4_6.csv": table_4_6(records), "table_4_7.csv": table_4_7(records),
                 "table_4_8.csv": table_4_8(records),
-                **({"failures.csv": failure_counts(records)} if failure_counts(records) else {})},
+                **({"failures.csv": failures} if failures else {})},
         texts={"tables_4_6_to_4_8.md": text}, printed=text,
         record={"logs": str(log_dir), "trials": len(records)})

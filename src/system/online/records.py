@@ -53,8 +53,9 @@ class TrialRecord:
     attempt (Table 4.7's Acc_Sys, "a trial fails if any stage fails"); ``stages`` by name
     of :data:`STAGES` (those reached); ``sse_pct``, ``settling_s``, ``overshoot_pct``: the
     end effector's position response over the trial (4.7.4; ``None`` where it never
-    settled); ``windows`` and ``windows_correct``: decoded EEG windows and those that
-    matched the user's intent; ``reason``: why it failed.
+    settled); ``windows`` and ``windows_correct``: the BCI decisions scored against the
+    user's intent (each MI window, each selection) and those that matched it;
+    ``reason``: why it failed.
     """
 
     method: str
@@ -86,6 +87,12 @@ class TrialRecord:
             return cls(**fields, stages=stages)
         except (KeyError, TypeError) as err:
             raise ValueError(f"{source}: trial_end event is malformed ({err})") from err
+
+
+def mean_or_none(values: Iterable[float | None]) -> float | None:
+    """The mean of the values that exist (``None`` left out); ``None`` if none does."""
+    v = [x for x in values if x is not None]
+    return float(np.mean(v)) if v else None
 
 
 def _plain(value: Any) -> Any:

@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 
 from system.grasping.perception import Perception
 from system.grasping.predictors import GraspPredictor
-from system.grasping.scene import CLASS_NAMES, generated_scene
+from system.grasping.scene import CLASS_NAMES, GraspScene, generated_scene
 from system.online.decoding import WindowDecoder
 from system.online.direct import DirectLink
 from system.online.records import EventLog, TrialRecord
@@ -71,6 +71,20 @@ class SubjectKit:
         return self._mi, self._p300
 
 
+def trial_scene(layouts: Sequence[str], seed: int, subject: int, trial: int) -> GraspScene:
+    """Trial ``trial``'s scene for ``subject``: layouts and target classes in turn, drawn as
+    :func:`~system.grasping.scene.generated_scene` draws them (every method gets the same
+    scenes)."""
+    return generated_scene(layouts[trial % len(layouts)],
+                           TARGET_CLASSES[trial % len(TARGET_CLASSES)], seed,
+                           key=(subject, trial))
+
+
+def log_path(log_dir: str | os.PathLike[str], subject: int, trial: int) -> Path:
+    """Where a trial's event log goes: ``log_dir/sub-XX_trial-YY.jsonl``."""
+    return Path(log_dir) / f"sub-{subject:02d}_trial-{trial:02d}.jsonl"
+
+
 def run_subject_trials(kit: SubjectKit, trials: int, layouts: Sequence[str],
                        perception: Perception, predictor: GraspPredictor, seed: int,
                        log_dir: str | os.PathLike[str] | None = None,
@@ -81,9 +95,7 @@ def run_subject_trials(kit: SubjectKit, trials: int, layouts: Sequence[str],
     the machine time per module of each trial."""
     records, machine = [], []
     for k in range(trials):
-        layout = layouts[k % len(layouts)]
-        target = TARGET_CLASSES[k % len(TARGET_CLASSES)]
-        scene = generated_scene(layout, target, seed, key=(kit.subject, k))
+        scene = trial_scene(layouts, seed, kit.subject, k)
         try:
             mi, p300 = kit.decoders()
             link = DirectLink(kit.user, scene.target)
@@ -94,7 +106,7 @@ def run_subject_trials(kit: SubjectKit, trials: int, layouts: Sequence[str],
         finally:
             scene.close()
         if log_dir is not None:
-            log.write(Path(log_dir) / f"sub-{kit.subject:02d}_trial-{k:02d}.jsonl")
+            log.write(log_path(log_dir, kit.subject, k))
         records.append(record)
         machine.append(times)
         if progress is not None:

@@ -478,8 +478,7 @@ def run_online_trial(scene: GraspScene, link: EEGLink, mi: WindowDecoder, p300: 
         sse, settling, overshoot = response_metrics(t_all, q_all, np.asarray(goal), end_s)
     record = TrialRecord(
         method=method, subject=subject, trial=trial, success=success,
-        bci_correct=bool(bci_ok), online_success=bool(first_ok and success and all(
-            st.attempts == 1 for st in stages.values())),
+        bci_correct=bool(bci_ok), online_success=bool(first_ok and success),
         total_s=run.t, stages=stages, sse_pct=sse, settling_s=settling, overshoot_pct=overshoot,
         windows=run.windows, windows_correct=run.windows_correct,
         reason=None if success else (reason or "failed"))

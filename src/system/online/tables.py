@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bcirun.tables import markdown_table
-from system.online.records import HUMAN_STAGES, METHODS, STAGES, TrialRecord
+from system.online.records import HUMAN_STAGES, METHODS, STAGES, TrialRecord, mean_or_none
 
 METHOD_NAMES = {"mi_errp": "MI+ErrP [34]", "ssvep_mi_p300": "SSVEP+MI+P300 [33]",
                 "proposed": "Proposed Method"}
@@ -49,11 +49,6 @@ STAGE_NAMES = {"localization": "Object Localization", "selection": "Object Selec
 _METHOD_ORDER = ("mi_errp", "ssvep_mi_p300", "proposed")
 
 
-def _mean(values: Sequence[float | None]) -> float | None:
-    v = [x for x in values if x is not None]
-    return float(np.mean(v)) if v else None
-
-
 def _pct(flags: Sequence[bool]) -> float | None:
     return float(100 * np.mean(flags)) if len(flags) else None
 
@@ -82,10 +77,11 @@ def table_4_6(records: Sequence[TrialRecord]) -> list[dict]:
         rows.append({
             "method": method, "trials": len(recs),
             "success_pct": _pct([r.success for r in recs]), "thesis_success_pct": thesis[0],
-            "sse_pct": _mean([r.sse_pct for r in recs]), "thesis_sse_pct": thesis[1],
-            "settling_s": _mean([r.settling_s for r in recs]), "thesis_settling_s": thesis[2],
+            "sse_pct": mean_or_none([r.sse_pct for r in recs]), "thesis_sse_pct": thesis[1],
+            "settling_s": mean_or_none([r.settling_s for r in recs]),
+            "thesis_settling_s": thesis[2],
             "never_settled": sum(r.settling_s is None for r in recs),
-            "overshoot_pct": _mean([r.overshoot_pct for r in recs]),
+            "overshoot_pct": mean_or_none([r.overshoot_pct for r in recs]),
             "thesis_overshoot_pct": thesis[3],
         })
     return rows
@@ -103,8 +99,8 @@ def table_4_7(records: Sequence[TrialRecord]) -> list[dict]:
             k = _METHOD_ORDER.index(method)
             if subject == "avg":
                 per = [[r for r in recs if r.subject == s] for s in subjects]
-                bci = _mean([_pct([r.bci_correct for r in p]) for p in per if p])
-                sys = _mean([_pct([r.online_success for r in p]) for p in per if p])
+                bci = mean_or_none([_pct([r.bci_correct for r in p]) for p in per if p])
+                sys = mean_or_none([_pct([r.online_success for r in p]) for p in per if p])
                 thesis = THESIS_4_7_AVG[k]
             else:
                 mine = [r for r in recs if r.subject == subject]
@@ -126,13 +122,14 @@ def table_4_8(records: Sequence[TrialRecord]) -> list[dict]:
         reached = [r.stages[stage] for r in recs if stage in r.stages]
         thesis = THESIS_4_8[stage]
         rows.append({"module": stage, "trials": len(reached),
-                     "time_s": _mean([s.time_s for s in reached]), "thesis_time_s": thesis[0],
+                     "time_s": mean_or_none([s.time_s for s in reached]),
+                     "thesis_time_s": thesis[0],
                      "success_pct": _pct([s.success for s in reached]),
                      "thesis_success_pct": thesis[1],
                      "human_involvement": "Yes" if stage in HUMAN_STAGES else "No"})
     thesis = THESIS_4_8["overall"]
     rows.append({"module": "overall", "trials": len(recs),
-                 "time_s": _mean([r.total_s for r in recs]), "thesis_time_s": thesis[0],
+                 "time_s": mean_or_none([r.total_s for r in recs]), "thesis_time_s": thesis[0],
                  "success_pct": _pct([r.success for r in recs]), "thesis_success_pct": thesis[1],
                  "human_involvement": "-"})
     return rows
