@@ -6,14 +6,16 @@
         --subjects 1 2 3 4 5 --runs 6
     python scripts/bench_mi_references.py --protocol loso --runs 1    # across subjects
     python scripts/bench_mi_references.py --data synthetic_mi_small --protocol kfold \\
-        --tmin 0.5 --tmax 2.5 --variant EA=model.align=euclidean       # small data, 0.5-2.5 s
+        --tmin 0.5 --tmax 2.5 --variant EA=model.align=euclidean \\
+        --align-references euclidean                                   # small data, 0.5-2.5 s
 
-The comparison is ``eegnets.thesis_tables.mi_references``: CSP + LDA always, pyRiemann's
-tangent space and braindecode's ShallowFBCSPNet where installed (``pip install -e
-'.[reference]'``; without pyRiemann the same tangent-space pipeline runs in numpy). Each
-``--variant NAME=KEY=VALUE[,KEY=VALUE]`` adds a CSP + CNN row with those overrides on the
-same folds, compared with the plain recipe. Ends with one machine-readable line per
-reference, ``diff <reference>: <mean> pp`` (``best reference``: the highest mean CA).
+The comparison is ``eegnets.thesis_tables.mi_references``: CSP + LDA and pyRiemann's tangent
+space always, braindecode's ShallowFBCSPNet where installed (``pip install -e
+'.[reference]'``). Each ``--variant NAME=KEY=VALUE[,KEY=VALUE]`` adds a CSP + CNN row with
+those overrides on the same folds, compared with the plain recipe; ``--align-references
+euclidean riemann`` adds both reference pipelines on session-aligned epochs. Ends with one
+machine-readable line per reference, ``diff <reference>: <mean> pp`` (``best reference``: the
+highest mean CA).
 A benchmark, not a test: it asserts nothing. Writes rows.csv, table.md, differences.csv,
 variants.csv and run.json into --out.
 """
@@ -39,6 +41,9 @@ def main() -> None:
                     "paradigm's data.paradigm.tmax_s)")
     ap.add_argument("--variant", nargs="*", default=[], help="NAME=KEY=VALUE[,KEY=VALUE]: a "
                     "CSP + CNN row with these overrides, e.g. EA=model.align=euclidean")
+    ap.add_argument("--align-references", nargs="*", default=[],
+                    choices=["euclidean", "riemann"], help="also run CSP + LDA and the "
+                    "tangent space on epochs aligned per session by these model.align methods")
     ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
     args = ap.parse_args()
     write_outputs(args.out, mi_references(args), args)

@@ -15,7 +15,9 @@ optimizer:            # fields of bcirun.optim.make_optimizer
   lr: 3.0e-3
   weight_decay: 1.0e-2
 # small-data options (eegnets.small_data); the defaults are the plain thesis recipe
-align: null           # euclidean: whiten each session by its mean covariance before the projection
+align: null           # euclidean / riemann: whiten each session by its (Euclidean / Riemannian) mean covariance before the projection
 ensemble: 1           # K > 1: average the class probabilities of K seeds' decoders
 crop_s: null          # L s: train on sliding crops of L s, test on the mean over a trial's crops
 n_crops: 5            # crops per epoch, evenly spaced (used only with crop_s)
+pretrain: null        # other_subjects: pre-train projection + CNN on the other subjects, fine-tune on each fold
+pretrain_epochs: 20   # epochs of that pre-training (best validation loss on the other subjects kept)

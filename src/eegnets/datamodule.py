@@ -7,6 +7,8 @@ of the training data only (never on validation or test trials), and serves tenso
 
 from __future__ import annotations
 
+import copy
+
 import lightning as L
 import numpy as np
 import torch
@@ -29,17 +31,20 @@ class EEGDataModule(L.LightningDataModule):
     ``crop_samples`` (default ``None``: whole epochs) serves ``n_crops`` sliding crops of
     every epoch (``eegnets.small_data.sliding_crops``) as separate examples with the
     epoch's label, in every loader; ``n_times`` is then the crop length. The projection is
-    fitted on the whole fitting epochs.
+    fitted on the whole fitting epochs; with ``fit_projection=False`` an already fitted
+    ``projection`` (a pre-trained decoder's, ``model.pretrain``) is used unchanged.
     """
 
     def __init__(self, epochs: SubjectEpochs, projection: SpatialProjection,
                  protocol: str = "session", run: int = 0, n_folds: int = 5,
                  val_fraction: float = 0.2, batch_size: int = 32, seed: int = 0,
                  num_workers: int = 0, split_seed: int | None = None,
-                 crop_samples: int | None = None, n_crops: int = 1) -> None:
+                 crop_samples: int | None = None, n_crops: int = 1,
+                 fit_projection: bool = True) -> None:
         super().__init__()
         self.epochs = epochs
-        self.projection = clone(projection)
+        self.fit_projection = fit_projection
+        self.projection = clone(projection) if fit_projection else copy.deepcopy(projection)
         self.protocol, self.run, self.n_folds = protocol, run, n_folds
         self.val_fraction, self.batch_size, self.seed = val_fraction, batch_size, seed
         self.num_workers = num_workers
@@ -58,7 +63,8 @@ class EEGDataModule(L.LightningDataModule):
             e.y, e.session, self.protocol, self.run, n_folds=self.n_folds, seed=self.split_seed,
             trial_subject=e.trial_subject, held_out=e.subject)
         self.fit_idx, self.val_idx = split_validation(train, e.y, self.val_fraction, self.seed)
-        self.projection.fit(e.X[self.fit_idx], e.y[self.fit_idx])
+        if self.fit_projection:
+            self.projection.fit(e.X[self.fit_idx], e.y[self.fit_idx])
         self._is_setup = True
 
     @property

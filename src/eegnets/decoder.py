@@ -94,11 +94,16 @@ class EEGDecoder(L.LightningModule):
 
     @torch.inference_mode()
     def predict_proba(self, x: torch.Tensor | np.ndarray) -> torch.Tensor:
-        """(N, C, T) -> (N, K) class probabilities (eval mode, no gradients)."""
+        """(N, C, T) -> (N, K) class probabilities (eval mode, no gradients). A decoder in
+        training mode is switched to eval mode for the call and back; one already in eval
+        mode is not touched (``eval()`` walks every submodule, about 0.1 ms, a tenth of a
+        single-trial decision)."""
         was_training = self.training
-        self.eval()
+        if was_training:
+            self.eval()
         probs = F.softmax(self(torch.as_tensor(x, dtype=torch.float32, device=self.device)), -1)
-        self.train(was_training)
+        if was_training:
+            self.train()
         return probs
 
     def decide(self, probs: torch.Tensor) -> torch.Tensor:

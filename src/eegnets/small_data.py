@@ -8,11 +8,23 @@ per class over a few sessions), each off by default so that the plain thesis rec
   uses no labels, only the trials of the session (the test trials of a session included,
   as in the published method; online, the reference is the calibration session's and is
   updated from the incoming unlabelled trials).
+- Riemannian re-centring (``model.align: riemann``; Zanini et al. 2018): the same whitening
+  by the session's affine-invariant (Riemannian) mean covariance instead of the arithmetic
+  one (pyRiemann's ``mean_riemann``), which moves each session's Riemannian mean, the
+  reference point of the tangent space, to the identity.
 - An ensemble of seeds (``model.ensemble: K``): K decoders of one run, trained with K
   seeds on the same split, whose class probabilities are averaged before the decision.
 - Sliding crops (``model.crop_s: L``, ``model.n_crops: n``): the CNN reads windows of L
   seconds; every epoch gives n evenly spaced crops, all of them training (and validation)
   examples, and a test trial's class probabilities are the mean over its n crops.
+- Pre-training on the other subjects (``model.pretrain: other_subjects``,
+  ``model.pretrain_epochs``): before a subject's folds, the projection and the CNN are
+  fitted on every trial of the other subjects of the run (after ``model.align``, which puts
+  every session of every subject in one frame, so their spatial patterns are comparable);
+  each fold then fine-tunes that CNN on the subject's own fitting trials with the plain
+  recipe's optimiser and epochs, keeping the pre-trained projection
+  (``eegnets.training.pretrain_on_others``). No trial of the subject is seen in
+  pre-training.
 """
 
 from __future__ import annotations
@@ -20,10 +32,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from pyriemann.geometry.mean import mean_riemann
 
 from eegnets.epochs import SubjectEpochs
 
-ALIGN_METHODS = ("euclidean",)
+ALIGN_METHODS = ("euclidean", "riemann")
+PRETRAIN_METHODS = ("other_subjects",)
 
 
 def mean_covariance(X: np.ndarray) -> np.ndarray:
@@ -48,10 +62,22 @@ def inverse_sqrt(C: np.ndarray) -> np.ndarray:
     return (v / np.sqrt(w)) @ v.T
 
 
-def euclidean_alignment(X: np.ndarray, groups: np.ndarray) -> np.ndarray:
-    """Euclidean alignment: ``R_g^-½ X_i`` for each trial ``i`` of group ``g``, with ``R_g``
-    the :func:`mean_covariance` of the group's trials; afterwards each group's mean
-    covariance is the identity.
+def riemannian_mean_covariance(X: np.ndarray) -> np.ndarray:
+    """(n, C, T) epochs -> (C, C) affine-invariant mean of the trials' spatial covariances
+    ``X_i X_iᵀ / T`` (pyRiemann's fixed-point ``mean_riemann``)."""
+    X = np.asarray(X, dtype=np.float64)
+    return mean_riemann(np.einsum("nct,ndt->ncd", X, X) / X.shape[2])
+
+
+REFERENCE_COVARIANCE = {"euclidean": mean_covariance, "riemann": riemannian_mean_covariance}
+
+
+def session_alignment(X: np.ndarray, groups: np.ndarray, method: str = "euclidean"
+                      ) -> np.ndarray:
+    """Euclidean alignment or Riemannian re-centring: ``R_g^-½ X_i`` for each trial ``i``
+    of group ``g``, with ``R_g`` the group's mean covariance (``method`` "euclidean":
+    :func:`mean_covariance`, afterwards each group's mean covariance is the identity;
+    "riemann": :func:`riemannian_mean_covariance`, afterwards its Riemannian mean is).
 
     Parameters
     ----------
@@ -59,6 +85,8 @@ def euclidean_alignment(X: np.ndarray, groups: np.ndarray) -> np.ndarray:
         (n, C, T) epochs.
     groups : ndarray
         (n,) group (session) of each epoch.
+    method : {"euclidean", "riemann"}
+        The mean of the reference covariance.
 
     Returns
     -------
@@ -69,10 +97,11 @@ def euclidean_alignment(X: np.ndarray, groups: np.ndarray) -> np.ndarray:
     groups = np.asarray(groups)
     if groups.shape != (X.shape[0],):
         raise ValueError(f"groups must have shape ({X.shape[0]},), got {groups.shape}")
+    reference = REFERENCE_COVARIANCE[method]
     out = np.empty_like(X)
     for g in np.unique(groups):
         idx = groups == g
-        out[idx] = np.einsum("dc,nct->ndt", inverse_sqrt(mean_covariance(X[idx])), X[idx])
+        out[idx] = np.einsum("dc,nct->ndt", inverse_sqrt(reference(X[idx])), X[idx])
     return out
 
 
@@ -84,8 +113,8 @@ def align_epochs(epochs: SubjectEpochs, method: str | None) -> SubjectEpochs:
     ----------
     epochs : SubjectEpochs
         The subject's (or pooled subjects') epochs.
-    method : {"euclidean"} or None
-        ``model.align``.
+    method : {"euclidean", "riemann"} or None
+        ``model.align`` (:func:`session_alignment`).
 
     Returns
     -------
@@ -98,7 +127,7 @@ def align_epochs(epochs: SubjectEpochs, method: str | None) -> SubjectEpochs:
         raise ValueError(f"model.align must be one of {ALIGN_METHODS} or null, got {method!r}")
     groups = epochs.session if epochs.trial_subject is None else np.array(
         [f"{s}/{k}" for s, k in zip(epochs.trial_subject, epochs.session, strict=True)])
-    X = euclidean_alignment(epochs.X, groups).astype(epochs.X.dtype)
+    X = session_alignment(epochs.X, groups, method).astype(epochs.X.dtype)
     return replace(epochs, X=X)
 
 

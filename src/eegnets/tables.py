@@ -22,6 +22,7 @@ from bcirun.tables import markdown_table
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.evaluation import evaluate_estimator
 from eegnets.reference import braindecode_net, riemann
+from eegnets.small_data import align_epochs
 from eegnets.splits import PROTOCOLS, held_out_units, resolve_protocol, resolve_runs
 from eegnets.stats import friedman_test
 from eegnets.training import run_experiment
@@ -32,13 +33,16 @@ METRICS = ("ca", "tpr", "fpr", "kappa")
 @dataclass(frozen=True)
 class Row:
     """A table row: a pipeline factory ``make(epochs)`` or a train.py ``experiment``; the
-    thesis' values by metric name; rows with neither are reported as "not run"."""
+    thesis' values by metric name; rows with neither are reported as "not run". ``align``
+    (a ``model.align`` method of ``eegnets.small_data``) aligns the epochs of a ``make`` row
+    per session before its folds, as ``model.align`` does for an experiment row."""
 
     signal: str
     name: str
     thesis: dict[str, float]
     make: Callable[[SubjectEpochs], BaseEstimator] | None = None
     experiment: str | None = None
+    align: str | None = None
 
     @property
     def runnable(self) -> bool:
@@ -115,6 +119,7 @@ def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int],
         if row.make is not None:
             runs_ = []
             for e in units:  # the same unit checks and run count as train.py's rows
+                e = align_epochs(e, row.align)
                 protocol = resolve_protocol(e, split.protocol, split.n_folds,
                                             split.get("on_missing_class", "error"), seed)
                 n_runs = resolve_runs(runs, held_out_units(e, protocol, split.n_folds),

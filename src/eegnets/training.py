@@ -4,13 +4,15 @@ leaving one subject out (``splits``).
 Before any training it checks that every held-out unit and its training part hold every
 class (``splits.resolve_protocol``: an error, or with ``data.split.on_missing_class=
 stratified`` stratified folds for that subject). ``runs: null`` gives one run per held-out
-unit (``splits.resolve_runs``). ``model.align`` and ``model.ensemble`` are the small-data
-options of ``eegnets.small_data`` (off by default). For every subject and every run (a
-held-out session or fold; under ``loso`` the subject is the held-out one and runs are seeds)
-it fits the projection on the training trials, trains the CNN with Lightning, keeps the best
-checkpoint (lowest validation loss), tests it, and times single-trial inference. Results go
-to the run directory: ``metrics.csv`` (one row per subject x run), ``subjects.csv`` and
-``results.md`` (Table 4.2 layout), ``confusion_matrix.png``/``.csv`` and ``checkpoints/``.
+unit (``splits.resolve_runs``). ``model.align``, ``model.ensemble``, ``model.crop_s`` and
+``model.pretrain`` are the small-data options of ``eegnets.small_data`` (off by default).
+For every subject and every run (a held-out session or fold; under ``loso`` the subject is
+the held-out one and runs are seeds) it fits the projection on the training trials, trains
+the CNN with Lightning, keeps the best checkpoint (lowest validation loss), tests it, and
+times single-trial inference. Results go to the run directory: ``metrics.csv`` (one row per
+subject x run), ``subjects.csv`` and ``results.md`` (Table 4.2 layout),
+``confusion_matrix.png``/``.csv`` and ``checkpoints/`` (with ``sub-<s>_pretrain.ckpt``
+under ``model.pretrain``).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import warnings
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import numpy as np
@@ -39,8 +42,9 @@ from eegnets.datamodule import EEGDataModule
 from eegnets.decoder import EEGDecoder, inference_time_s
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.metrics import balanced_accuracy, confusion_matrix, roc_auc, scores_from_confusion
+from eegnets.projections import SpatialProjection
 from eegnets.reporting import plot_confusion, subject_table_markdown, summarize_subjects
-from eegnets.small_data import align_epochs
+from eegnets.small_data import PRETRAIN_METHODS, align_epochs
 from eegnets.splits import held_out_units, resolve_protocol, resolve_runs, run_seed
 
 log = logging.getLogger(__name__)
@@ -72,34 +76,50 @@ def quiet_lightning() -> None:
     warnings.filterwarnings("ignore", ".*treespec, LeafSpec.*")  # Lightning vs torch 2.14
 
 
-def _logger(cfg_logger: DictConfig | None, subject: int, run: int, member: int = 0
-            ) -> Logger | bool:
-    """The configured logger for one fit (``False``: none); W&B takes one run name.
-    Ensemble member ``k`` > 0 logs beside member 0 as ``run-<run>_member-<k>``."""
+def _logger(cfg_logger: DictConfig | None, subject: int, version: str) -> Logger | bool:
+    """The configured logger for one fit (``False``: none), its logs under
+    ``sub-<subject>/<version>``; W&B takes one run name."""
     if cfg_logger is None or not cfg_logger.get("_target_"):
         return False
-    version = f"run-{run}" + (f"_member-{member}" if member else "")
     if "Wandb" in cfg_logger._target_:
         return instantiate(cfg_logger, name=f"sub-{subject:02d}_{version}")
     return instantiate(cfg_logger, name=f"sub-{subject:02d}", version=version)
 
 
+@dataclass
+class Pretrained:
+    """A decoder pre-trained on the other subjects (``model.pretrain``): its fitted
+    projection and its weights (best validation loss on the other subjects' trials)."""
+
+    projection: SpatialProjection
+    state_dict: dict[str, Any]
+    n_trials: int
+
+
 def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
-                protocol: str, seed: int, member: int = 0
+                protocol: str, seed: int, member: int = 0, pretrained: Pretrained | None = None,
+                version: str | None = None, max_epochs: int | None = None
                 ) -> tuple[EEGDecoder, EEGDataModule, L.Trainer, str | None]:
     """Train ensemble member ``member`` (0: the only one of a plain run) of run ``run`` with
     ``seed``; returns it, its data module, its trainer and its best checkpoint (lowest
-    validation loss; ``None`` under fast_dev_run)."""
-    name = f"sub-{epochs.subject:02d}_run-{run}" + (f"_member-{member}" if member else "")
+    validation loss; ``None`` under fast_dev_run). With ``pretrained`` the decoder starts
+    from its weights and keeps its projection (fine-tuning). Checkpoint and logs are named
+    ``sub-<subject>_<version>``, by default ``run-<run>`` (ensemble member ``k`` > 0:
+    ``run-<run>_member-<k>``); ``max_epochs`` replaces ``trainer.max_epochs``."""
+    version = version or f"run-{run}" + (f"_member-{member}" if member else "")
+    name = f"sub-{epochs.subject:02d}_{version}"
     L.seed_everything(seed, workers=True, verbose=False)
     split = cfg.data.split
     crop_s = cfg.model.get("crop_s")
-    dm = EEGDataModule(epochs, instantiate(cfg.model.projection), protocol=protocol,
+    projection = instantiate(cfg.model.projection) if pretrained is None else (
+        pretrained.projection)
+    dm = EEGDataModule(epochs, projection, protocol=protocol,
                        run=run, n_folds=split.n_folds, val_fraction=split.val_fraction,
                        batch_size=cfg.data.batch_size, seed=seed,
                        num_workers=cfg.data.num_workers, split_seed=cfg.seed,
                        crop_samples=None if crop_s is None else int(round(crop_s * epochs.sfreq)),
-                       n_crops=int(cfg.model.get("n_crops") or 1))
+                       n_crops=int(cfg.model.get("n_crops") or 1),
+                       fit_projection=pretrained is None)
     dm.setup("fit")
     decoder = EEGDecoder(
         ch_names=epochs.ch_names, class_names=epochs.class_names, sfreq=epochs.sfreq,
@@ -111,20 +131,43 @@ def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Pa
         class_weights=dm.class_weights() if cfg.data.balance_classes else None,
         paradigm=OmegaConf.to_container(cfg.data.paradigm, resolve=True))
     decoder.set_projection(dm.projection.filters_, dm.projection.offset_)
+    if pretrained is not None:  # this subject's class weights stay
+        weights = {k: v for k, v in pretrained.state_dict.items() if k != "class_weights"}
+        decoder.load_state_dict(weights, strict=False)
     ckpt = ModelCheckpoint(dirpath=output_dir / "checkpoints", filename=name,
                            monitor="val_loss", mode="min", save_top_k=1,
                            enable_version_counter=False)
-    trainer = instantiate(cfg.trainer, callbacks=[ckpt],
-                          logger=_logger(cfg.get("logger"), epochs.subject, run, member),
+    epochs_override = {} if max_epochs is None else {"max_epochs": max_epochs}
+    trainer = instantiate(cfg.trainer, callbacks=[ckpt], **epochs_override,
+                          logger=_logger(cfg.get("logger"), epochs.subject, version),
                           plugins=[AtomicCheckpointIO()], default_root_dir=str(output_dir))
     trainer.fit(decoder, datamodule=dm)
     return decoder, dm, trainer, ckpt.best_model_path or None
 
 
+def pretrain_on_others(cfg: DictConfig, units: list[SubjectEpochs], index: int,
+                       output_dir: Path) -> Pretrained:
+    """``model.pretrain: other_subjects``: the decoder of subject ``units[index]`` before
+    its own trials are seen. The projection and the CNN are fitted on every trial of the
+    other subjects (their validation share drawn from them; ``model.pretrain_epochs``
+    epochs, best validation loss kept), so a test fold of this subject never reaches them;
+    ``fit_and_test`` then fine-tunes the CNN on this subject's fitting trials."""
+    pooled = evaluation_units(units, "loso")[index]   # held out: units[index].subject
+    subject = units[index].subject
+    n_epochs = int(cfg.model.get("pretrain_epochs") or cfg.trainer.max_epochs)
+    decoder, dm, _, best = _fit_member(
+        cfg, pooled, 0, output_dir, "loso", run_seed(cfg.seed, subject, -1),
+        version="pretrain", max_epochs=n_epochs)
+    state = (torch.load(best, weights_only=False)["state_dict"] if best
+             else decoder.state_dict())
+    return Pretrained(dm.projection, state, len(dm.fit_idx))
+
+
 def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
-                 protocol: str | None = None) -> dict:
+                 protocol: str | None = None, pretrained: Pretrained | None = None) -> dict:
     """Train and test one decoder for ``epochs.subject`` on run ``run`` of ``protocol``
-    (``None``: ``cfg.data.split.protocol``); returns its row.
+    (``None``: ``cfg.data.split.protocol``), from ``pretrained`` where given
+    (:func:`pretrain_on_others`); returns its row.
 
     ``model.ensemble`` K > 1 (``eegnets.small_data``) trains K decoders on the same test
     split (member k seeded ``seed + 1_000_003 k``, which also draws its validation share),
@@ -137,7 +180,8 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
     n_members = int(cfg.model.get("ensemble") or 1)
     if n_members < 1:
         raise ValueError(f"model.ensemble must be >= 1 (or null), got {n_members}")
-    decoder, dm, trainer, best = _fit_member(cfg, epochs, run, output_dir, protocol, seed)
+    decoder, dm, trainer, best = _fit_member(cfg, epochs, run, output_dir, protocol, seed,
+                                             pretrained=pretrained)
     if n_members == 1 and dm.crop_samples is None:
         trainer.test(decoder, datamodule=dm, ckpt_path=best, verbose=False)
         confusion = decoder.test_confusion_
@@ -145,7 +189,8 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
         ct = inference_time_s(decoder.cpu(), epochs.X[dm.test_idx])
     else:
         members = [(decoder, best)] + [
-            _fit_member(cfg, epochs, run, output_dir, protocol, seed + 1_000_003 * k, k)[::3]
+            _fit_member(cfg, epochs, run, output_dir, protocol, seed + 1_000_003 * k, k,
+                        pretrained=pretrained)[::3]
             for k in range(1, n_members)]
         X_test = dm.examples(dm.test_idx)[0]  # (n x crops, C, T'), an epoch's crops together
         n_views = n_members * (dm.n_crops if dm.crop_samples is not None else 1)
@@ -193,6 +238,14 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
     paradigm = Paradigm.from_config(cfg.data.paradigm)
     subjects = list(cfg.data.subjects) if cfg.data.subjects else source.subjects
     split = cfg.data.split
+    pretrain = cfg.model.get("pretrain")
+    if pretrain is not None and pretrain not in PRETRAIN_METHODS:
+        raise ValueError(f"model.pretrain must be one of {PRETRAIN_METHODS} or null, got "
+                         f"{pretrain!r}")
+    if pretrain is not None and (split.protocol == "loso" or len(subjects) < 2):
+        raise ValueError("model.pretrain=other_subjects needs a within-subject protocol "
+                         f"(session or kfold; got {split.protocol!r}) and at least 2 subjects "
+                         f"(got {subjects})")
     units = evaluation_units([load_subject_epochs(source, s, paradigm) for s in tqdm(
         subjects, desc="data", unit="subject")], split.protocol)
     units = [align_epochs(e, cfg.model.get("align")) for e in units]  # small_data; null: none
@@ -205,11 +258,15 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
         plan.append((epochs, protocol, runs))
     rows: list[dict] = []
     bar = tqdm(total=sum(runs for *_, runs in plan), desc=cfg.experiment_name, unit="fit")
-    for epochs, protocol, runs in plan:
+    for index, (epochs, protocol, runs) in enumerate(plan):
         subject = epochs.subject
+        pretrained = None
+        if pretrain is not None:
+            bar.set_postfix_str(f"sub-{subject:02d} pre-training on the others")
+            pretrained = pretrain_on_others(cfg, units, index, output_dir)
         for run in range(runs):
             bar.set_postfix_str(f"sub-{subject:02d} run {run}")
-            rows.append(fit_and_test(cfg, epochs, run, output_dir, protocol))
+            rows.append(fit_and_test(cfg, epochs, run, output_dir, protocol, pretrained))
             bar.set_postfix_str(f"sub-{subject:02d} CA {rows[-1]['ca']:.1f}%")
             bar.update()
     bar.close()

@@ -57,6 +57,20 @@ def test_decoder_applies_its_projection():
         dec.set_projection(np.zeros((3, 3)), np.zeros(3))
 
 
+def test_predict_proba_decides_in_eval_mode_and_keeps_the_callers_mode():
+    dec = _decoder()
+    x = torch.randn(4, 3, 200)
+    dec.eval()
+    with torch.no_grad():
+        expected = torch.softmax(dec(x), -1)
+    dec.train()                                       # dropout on: a forward would differ
+    torch.testing.assert_close(dec.predict_proba(x.numpy()), expected)
+    assert dec.training and dec.net.training          # the caller's mode is back
+    dec.eval()
+    torch.testing.assert_close(dec.predict_proba(x), expected)
+    assert not dec.training
+
+
 def test_decoder_names_expected_input():
     with pytest.raises(ValueError, match=r"\(N, 3, 200\) for channels \['C3', 'C4', 'Cz'\]"):
         _decoder()(torch.randn(1, 3, 150))

@@ -1,7 +1,8 @@
 """The small-data regime: the synthetic description of one EEGMMIDB-like subject, session
-drift, the numpy tangent-space and CSP + LDA reference rows with the window options of the
-benchmark, and the CSP + CNN options of ``eegnets.small_data`` (Euclidean alignment, an
-ensemble of seeds), with the defaults left at the plain thesis recipe."""
+drift, the tangent-space and CSP + LDA reference rows (plain and session-aligned) with the
+window options of the benchmark, and the CSP + CNN options of ``eegnets.small_data``
+(Euclidean alignment, Riemannian re-centring, an ensemble of seeds, sliding crops), with the
+defaults left at the plain thesis recipe."""
 
 from __future__ import annotations
 
@@ -10,18 +11,20 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import torch
 from hydra.utils import instantiate
 
 from bcirun.config import compose_run_config
 from eegnets.datamodule import EEGDataModule
 from eegnets.epochs import Paradigm, SubjectEpochs, load_subject_epochs
 from eegnets.projections import OneVsRestCSP
-from eegnets.reference import TangentSpace, riemannian_mean, tangent_space_lr
+from eegnets.reference import riemann
 from eegnets.small_data import (
     align_epochs,
     crop_starts,
-    euclidean_alignment,
     mean_covariance,
+    riemannian_mean_covariance,
+    session_alignment,
     sliding_crops,
 )
 from eegnets.synthetic import SyntheticMotorImagery
@@ -32,7 +35,7 @@ from eegnets.thesis_tables.mi_references import (
     parse_variants,
     window_overrides,
 )
-from eegnets.training import run_experiment
+from eegnets.training import _fit_member, pretrain_on_others, run_experiment
 
 TINY_SOURCE = {"n_subjects": 1, "n_sessions": 2, "trials_per_session": 6}
 # mean |x| (V) of session 1 of TINY_SOURCE: the generator's own draws (session_drift=0
@@ -111,7 +114,7 @@ def test_euclidean_alignment_makes_each_session_mean_covariance_the_identity():
     assert np.array_equal(aligned.y, e.y) and aligned.X.shape == e.X.shape
     assert align_epochs(e, None) is e
     with pytest.raises(ValueError, match="model.align"):
-        align_epochs(e, "riemann")
+        align_epochs(e, "log-euclidean")
     # pooled subjects are aligned per (subject, session), not per session id
     pooled = replace(e, trial_subject=np.tile([1, 2], 15))
     out = align_epochs(pooled, "euclidean")
@@ -123,17 +126,25 @@ def test_euclidean_alignment_names_a_rank_deficient_session():
     X = np.zeros((4, 3, 20))
     X[:, :2] = np.random.default_rng(0).normal(size=(4, 2, 20))     # channel 3 flat
     with pytest.raises(ValueError, match="positive definite"):
-        euclidean_alignment(X, np.ones(4))
+        session_alignment(X, np.ones(4))
 
 
-def test_tangent_space_matches_known_answers():
-    """Diagonal (commuting) matrices: the Riemannian mean is the geometric mean, and the
-    tangent vector of the mean itself is zero."""
-    C = np.stack([np.diag([1.0, 4.0]), np.diag([4.0, 1.0]), np.diag([2.0, 2.0])])
-    assert np.allclose(riemannian_mean(C), np.diag([2.0, 2.0]))
-    ts = TangentSpace().fit(C)
-    v = ts.transform(np.stack([np.diag([2.0, 2.0]), np.diag([2.0 * np.e, 2.0])]))
-    assert np.allclose(v, [[0, 0, 0], [1, 0, 0]])          # (C11, C12 * sqrt 2, C22)
+def test_riemannian_recentring_moves_each_session_riemannian_mean_to_the_identity():
+    e = _epochs()
+    aligned = align_epochs(e, "riemann")
+    for s in (1, 2, 3):
+        X = aligned.X[aligned.session == s]
+        assert np.allclose(riemannian_mean_covariance(X), np.eye(4), atol=1e-6)
+        # the arithmetic mean is not the identity (it is for Euclidean alignment)
+        assert not np.allclose(mean_covariance(X), np.eye(4), atol=1e-3)
+    # two trials with diagonal covariances diag(1, 4) and diag(4, 1): their Riemannian mean
+    # is the geometric mean diag(2, 2), the arithmetic mean diag(2.5, 2.5)
+    T = 400
+    q, _ = np.linalg.qr(np.random.default_rng(1).normal(size=(T, 2)))
+    z = np.sqrt(T) * q.T                                  # z zᵀ / T = I exactly
+    X = np.stack([np.diag([1.0, 2.0]) @ z, np.diag([2.0, 1.0]) @ z])
+    assert np.allclose(riemannian_mean_covariance(X), np.diag([2.0, 2.0]), atol=1e-6)
+    assert np.allclose(mean_covariance(X), np.diag([2.5, 2.5]), atol=1e-6)
 
 
 def test_tangent_space_pipeline_decodes_separable_mi(mi_paradigm):
@@ -141,7 +152,7 @@ def test_tangent_space_pipeline_decodes_separable_mi(mi_paradigm):
                                    snr=2.0, erd_depth=0.9)
     e = load_subject_epochs(source, 1, mi_paradigm)
     train = e.session == 1
-    clf = tangent_space_lr().fit(e.X[train], e.y[train])
+    clf = riemann("MI")(e).fit(e.X[train], e.y[train])
     assert (clf.predict(e.X[~train]) == e.y[~train]).mean() > 0.6       # chance is 1/3
 
 
@@ -158,17 +169,19 @@ def test_window_and_variant_options():
 @pytest.mark.slow
 def test_tiny_benchmark_has_csp_lda_the_window_and_a_variant(tmp_path):
     """1 subject of the small description, 1 fold, 1 epoch, window 0.5-2.5 s: CSP + LDA and
-    the tangent-space row run on the same folds, the differences name the best reference,
-    and an EA + ensemble variant is compared with the plain recipe."""
+    the tangent-space row run on the same folds, plain and Euclidean-aligned, the
+    differences name the best reference, and an EA + ensemble variant is compared with the
+    plain recipe."""
     args = argparse.Namespace(
         data="synthetic_mi_small", root=None, experiment="mi_csp_cnn", subjects=[1], runs=1,
         seed=0, protocol="kfold", tmin=0.5, tmax=2.5, out=tmp_path,
-        variant=["EA=model.align=euclidean,model.ensemble=2"],
+        variant=["EA=model.align=euclidean,model.ensemble=2"], align_references=["euclidean"],
         override=["trainer.max_epochs=1", "data.source.n_subjects=1"])
     out = mi_references(args)
     names = {r["classifier"] for r in out.tables["rows.csv"]}
     assert {"CSP + CNN", "CSP + CNN, EA", CSP_LDA.name} <= names
-    assert any(n.startswith(("Tangent space", "Riemann")) for n in names)
+    assert {"Riemann (pyRiemann, reference)", "CSP + LDA + EA (reference)",
+            "Riemann + EA (pyRiemann, reference)"} <= names
     diffs = out.tables["differences.csv"]
     best = [d for d in diffs if d["reference"] == BEST and d["ours"] == "CSP + CNN"]
     assert len(best) == 1 and best[0]["best"] in names
@@ -219,3 +232,44 @@ def test_datamodule_serves_crops_with_their_epochs_labels():
     plain = EEGDataModule(e, OneVsRestCSP(n_filters=1), protocol="kfold", run=0)
     plain.setup()
     assert plain.n_times == 50 and len(plain.test_dataloader().dataset) == n_test
+
+
+def _pretrain_config(tmp_path, *overrides):
+    return compose_run_config(["data=synthetic_mi_small", "data.source.n_subjects=2",
+                               "data.subjects=[1,2]", "trainer.max_epochs=1",
+                               "model.pretrain=other_subjects", "model.pretrain_epochs=1",
+                               *overrides], tmp_path)
+
+
+def test_pretraining_sees_only_the_other_subjects_and_fine_tuning_starts_from_it(tmp_path):
+    cfg = _pretrain_config(tmp_path)
+    source, paradigm = instantiate(cfg.data.source), Paradigm.from_config(cfg.data.paradigm)
+    units = [load_subject_epochs(source, s, paradigm) for s in (1, 2)]
+    # subject 1's trials are NaN: any of them in the projection or the CNN would show
+    units[0] = replace(units[0], X=np.full_like(units[0].X, np.nan))
+    pre = pretrain_on_others(cfg, units, 0, tmp_path)
+    n_other = len(units[1])
+    assert pre.n_trials == n_other - int(np.ceil(0.2 * n_other))   # its validation share out
+    assert np.isfinite(pre.projection.filters_).all()
+    assert all(torch.isfinite(v).all() for v in pre.state_dict.values())
+    assert (tmp_path / "checkpoints" / "sub-01_pretrain.ckpt").exists()
+    # zero fine-tuning epochs: the subject's decoder is the pre-trained one, with its
+    # projection, and its own class weights
+    decoder, dm, _, _ = _fit_member(cfg, units[1], 0, tmp_path, "kfold", 0,
+                                    pretrained=pre, max_epochs=0)
+    assert not dm.fit_projection and np.array_equal(dm.projection.filters_,
+                                                    pre.projection.filters_)
+    for k, v in decoder.state_dict().items():
+        if k != "class_weights":
+            assert torch.equal(v, pre.state_dict[k]), k
+    own = torch.tensor(dm.class_weights()) if cfg.data.balance_classes else torch.ones(3)
+    assert torch.allclose(decoder.class_weights, own.float())
+
+
+def test_pretraining_is_refused_across_subjects_and_for_unknown_methods(tmp_path):
+    for override, message in [("data.split.protocol=loso", "within-subject protocol"),
+                              ("data.subjects=[1]", "at least 2 subjects"),
+                              ("model.pretrain=everyone", "model.pretrain must be one of")]:
+        with pytest.raises(ValueError, match=message):
+            run_experiment(_pretrain_config(tmp_path, override), tmp_path)
+    assert not (tmp_path / "checkpoints").exists()             # refused before any fit

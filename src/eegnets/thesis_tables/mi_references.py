@@ -1,11 +1,13 @@
 """The thesis' CSP + CNN against the reference decoders (CSP + LDA, the Riemannian tangent
-space of pyRiemann or, without pyRiemann, :func:`eegnets.reference.tangent_space_lr`,
-braindecode ShallowFBCSPNet) on the same folds of one MI dataset, with the per-subject
-difference in accuracy.
+space of pyRiemann, braindecode ShallowFBCSPNet where installed) on the same folds of one MI
+dataset, with the per-subject difference in accuracy.
 
 Every row is trained and tested on the same subjects, protocol, folds and seeds
 (:func:`eegnets.tables.run_rows`); ``variants`` add CSP + CNN rows with extra Hydra
-overrides (the small-data options of ``eegnets.small_data``), on the same folds. The
+overrides (the small-data options of ``eegnets.small_data``), on the same folds, and
+``align_references`` adds CSP + LDA and tangent-space rows on session-aligned epochs (the
+same ``small_data.align_epochs`` as ``model.align``), so that an aligned CSP + CNN meets
+references given the same pre-step. The
 difference is CA(CSP + CNN) - CA(reference) in percentage points of the per-subject means:
 mean ± std over subjects, range, wins/losses and a two-sided Wilcoxon signed-rank p over
 subjects, against every reference and against the best one (highest mean CA). CSP + CNN
@@ -23,14 +25,26 @@ import numpy as np
 from scipy.stats import wilcoxon
 
 from bcirun.cli import RunOutputs
-from eegnets.reference import csp_lda, tangent_space_lr
+from eegnets.reference import csp_lda, riemann
 from eegnets.tables import METRICS, Row, comparison_table, reference_rows, run_rows, subject_means
 
 DEFAULT_OUT = "outputs/bench_mi_references"
 CSP_LDA = Row("MI", "CSP + LDA (reference)", {}, make=lambda e: csp_lda())
-TANGENT_SPACE = Row("MI", "Tangent space (numpy, reference)", {},
-                    make=lambda e: tangent_space_lr())
 BEST = "best reference"
+ALIGN_LABELS = {"euclidean": "EA", "riemann": "RA"}
+
+
+def aligned_references(methods: Sequence[str]) -> list[Row]:
+    """CSP + LDA and the pyRiemann tangent space on epochs aligned per session by each
+    ``model.align`` method (EA: Euclidean alignment, RA: Riemannian re-centring)."""
+    unknown = [m for m in methods if m not in ALIGN_LABELS]
+    if unknown:
+        raise ValueError(f"--align-references takes {sorted(ALIGN_LABELS)}, got {unknown}")
+    return [row for m in methods for row in (
+        Row("MI", f"CSP + LDA + {ALIGN_LABELS[m]} (reference)", {}, make=CSP_LDA.make,
+            align=m),
+        Row("MI", f"Riemann + {ALIGN_LABELS[m]} (pyRiemann, reference)", {},
+            make=riemann("MI"), align=m))]
 
 
 def window_overrides(tmin_s: float | None, tmax_s: float | None) -> list[str]:
@@ -97,7 +111,9 @@ def mi_references(args: argparse.Namespace) -> RunOutputs:
         ``experiment``, ``subjects``, ``runs``, ``seed``, ``protocol`` (``None``: the data
         description's), ``tmin``/``tmax`` (the window after the cue in s, ``None``: the
         paradigm's), ``variant`` (``NAME=OVERRIDES`` items, :func:`parse_variants`),
-        ``override`` (Hydra overrides of every row) and ``out``.
+        ``align_references`` (``model.align`` methods: aligned reference rows,
+        :func:`aligned_references`), ``override`` (Hydra overrides of every row) and
+        ``out``.
 
     Returns
     -------
@@ -108,11 +124,8 @@ def mi_references(args: argparse.Namespace) -> RunOutputs:
         ``diff <reference>: <mean> pp`` lines of the plain recipe.
     """
     public, notes = reference_rows(["MI"])
-    if not any(r.runnable for r in public if r.name.startswith("Riemann")):
-        public = (*public, TANGENT_SPACE)
-        notes.append(f"MI {TANGENT_SPACE.name}: the same pipeline as the Riemann row, run "
-                     "in its place")
-    references = (CSP_LDA, *public)
+    references = (CSP_LDA, *public,
+                  *aligned_references(getattr(args, "align_references", None) or []))
     runnable = [r for r in references if r.runnable]
     ours = Row("MI", "CSP + CNN", {}, experiment=args.experiment)
     variants = parse_variants(getattr(args, "variant", None) or [])
