@@ -4,15 +4,24 @@
     python scripts/bench_oognet.py --device cuda --out bench/gpu
     python scripts/bench_oognet.py --quick --out /tmp/bench       # smoke run, seconds-minutes
     python scripts/bench_oognet.py --out bench/oognet --sizes 224 480x640
+    python scripts/bench_oognet.py --out bench/oognet --sizes 224 480x640 --eager \
+        --models oognet_resnet101 fasterrcnn_resnet50_fpn --no-train --profile --steps
 
 Models and method: :mod:`oognet.evaluation.latency` (random weights, batch 1, detections
-capped at ``--detections``; one SGD step of the end-to-end stage on ``--batch`` synthetic
-images, each OOGNet configuration in its own process for its own peak memory). The thesis
-reports 0.1 s per frame for OOGNet (11 fps, 4.7.4, Table 4.4) on its GPU. Prints a Markdown
-table, then one line per timed frame size and model, ``oognet_r101_224: <ms> ms``,
-``frcnn_r50_fpn_224: <ms> ms`` and ``ratio_224: <x>`` (OOGNet's median over Faster R-CNN's),
-and writes ``bench_oognet.csv``, ``bench_oognet.md`` and ``run.json`` (the run record, with
-the rows) into ``--out``. A benchmark, not a test: it asserts nothing.
+capped at ``--detections``, OOGNet through its fast inference path and with ``--eager`` its
+eager model beside it, every model of a frame size timed side by side; at a frame other than
+224 px Faster R-CNN too runs at that frame, not resized to its default 800 px; one SGD step of
+the end-to-end stage on ``--batch`` synthetic images, each OOGNet configuration in its own
+process for its own peak memory). The thesis reports 0.1 s per frame for OOGNet (11 fps,
+4.7.4, Table 4.4) on its GPU. ``--profile`` first splits one OOGNet ResNet-101 call (eager
+and fast path, every frame size) into its parts with ``torch.profiler`` and writes
+``oognet_profile.md``; ``--steps`` times OOGNet ResNet-101 with each change of the fast
+path added in turn (``oognet_fast_path_steps.md``). Prints a Markdown table, then one line
+per timed frame size and model, ``oognet_r101_224: <ms> ms``, ``frcnn_r50_fpn_224: <ms> ms``
+and ``ratio_224: <x>`` (OOGNet's median over Faster R-CNN's; with ``--eager``,
+``oognet_r101_eager_224`` and ``ratio_eager_224`` before them), and writes
+``bench_oognet.csv``, ``bench_oognet.md`` and ``run.json`` (the run record, with the rows)
+into ``--out``. A benchmark, not a test: it asserts nothing.
 """
 
 from __future__ import annotations
@@ -23,7 +32,20 @@ from pathlib import Path
 import torch
 
 from bcirun.cli import RunOutputs, script_parser, write_outputs
-from oognet.evaluation.latency import MODELS, BenchSettings, bench, markdown, summary_lines
+from oognet.evaluation.latency import (
+    MODELS,
+    BenchSettings,
+    bench,
+    bench_fast_path_steps,
+    build,
+    frame_name,
+    markdown,
+    profile_inference,
+    profile_markdown,
+    steps_markdown,
+    summary_lines,
+)
+from oognet.model.inference import optimise_for_inference
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -32,6 +54,19 @@ def frame_size(text: str) -> tuple[int, int]:
     """``"224"`` -> (224, 224); ``"480x640"`` -> (480, 640)."""
     h, _, w = text.partition("x")
     return int(h), int(w or h)
+
+
+def profile_table(sizes: list[tuple[int, int]], settings: BenchSettings) -> str:
+    """:func:`profile_inference` of OOGNet ResNet-101, eager and fast path, at every frame
+    size (CPU, ``settings.threads`` threads, up to 3 profiled calls), as Markdown."""
+    torch.set_num_threads(settings.threads)
+    profiles = {}
+    for size in sizes:
+        eager = build("oognet_resnet101", settings.detections, size).eval()
+        for path, model in (("eager", eager), ("fast", optimise_for_inference(eager))):
+            profiles[f"{path}, {frame_name(size)}"] = profile_inference(
+                model, size, min(settings.runs, 3))
+    return profile_markdown(profiles)
 
 
 def main() -> None:
@@ -45,6 +80,14 @@ def main() -> None:
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     ap.add_argument("--sizes", nargs="+", type=frame_size, default=[(224, 224)],
                     metavar="HxW", help="inference frame sizes (default 224; e.g. 480x640)")
+    ap.add_argument("--eager", action="store_true",
+                    help="also time each OOGNet's eager model beside its fast inference path")
+    ap.add_argument("--no-train", action="store_true", help="skip the training-step rows")
+    ap.add_argument("--profile", action="store_true",
+                    help="profile OOGNet ResNet-101's parts first (oognet_profile.md)")
+    ap.add_argument("--steps", action="store_true",
+                    help="time OOGNet ResNet-101 with each fast-path change added in turn "
+                         "(oognet_fast_path_steps.md)")
     ap.add_argument("--quick", action="store_true",
                     help="smoke run: 3 timed calls, 1 warm-up, batch 1 (overrides the three)")
     args = ap.parse_args()
@@ -53,11 +96,20 @@ def main() -> None:
     if args.device == "cuda" and not torch.cuda.is_available():
         ap.error("--device cuda but torch sees no CUDA device")
     settings = BenchSettings(args.device, args.threads, args.runs, args.warmup, args.batch,
-                             args.detections)
-    rows = bench(args.models, settings, args.sizes)
-    table = markdown(rows)
+                             args.detections, args.eager)
+    texts = {}
+    if args.profile:
+        texts["oognet_profile.md"] = profile_table(args.sizes, settings)
+        print(texts["oognet_profile.md"])
+    if args.steps:
+        torch.set_num_threads(settings.threads)
+        steps = [row for size in args.sizes for row in bench_fast_path_steps(settings, size)]
+        texts["oognet_fast_path_steps.md"] = steps_markdown(steps)
+        print(texts["oognet_fast_path_steps.md"])
+    rows = bench(args.models, settings, args.sizes, train=not args.no_train)
+    texts["bench_oognet.md"] = table = markdown(rows)
     write_outputs(args.out, RunOutputs(
-        {"bench_oognet.csv": rows}, {"bench_oognet.md": table}, table.rstrip("\n"),
+        {"bench_oognet.csv": rows}, texts, table.rstrip("\n"),
         {"settings": asdict(settings), "torch": torch.__version__, "rows": rows}), args)
     print("\n".join(summary_lines(rows)))
 

@@ -1,12 +1,14 @@
 """One way to time a call, for every latency and fps figure of the project: untimed warm-up
 calls, then one timed call per input, with the device synchronised around each timed call so
 that asynchronous GPU work is counted. The median and the 90th percentile are reported with
-the number of runs and the torch threads, so figures from different scripts compare."""
+the number of runs and the torch threads, so figures from different scripts compare. Calls
+compared with each other (one model against another) are timed side by side, in turn, so that
+they share the machine's load (:func:`time_side_by_side`)."""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -91,17 +93,42 @@ def time_calls(call: Callable[[T], Any], inputs: Sequence[T], *, warmup: int = 1
     Timing
         The times in milliseconds, the warm-up count and the torch threads.
     """
+    return time_side_by_side({"call": call}, inputs, warmup=warmup, device=device)["call"]
+
+
+def time_side_by_side(calls: Mapping[str, Callable[[T], Any]], inputs: Sequence[T], *,
+                      warmup: int = 1, device: Any = None) -> dict[str, Timing]:
+    """Time several calls against each other: every call's warm-up first, then for each ``x``
+    in ``inputs`` one timed ``call(x)`` of every call in turn, so that a change of the
+    machine's load during the run falls on all of them alike and their ratio holds.
+
+    Parameters
+    ----------
+    calls : mapping of str to callable
+        The functions timed, by name; their results are discarded.
+    inputs, warmup, device
+        As in :func:`time_calls`, for each call.
+
+    Returns
+    -------
+    dict of str to Timing
+        One :class:`Timing` per name of ``calls``.
+    """
+    if not calls:
+        raise ValueError("time_side_by_side needs at least one call to time")
     if not inputs:
-        raise ValueError("time_calls needs at least one input to time")
+        raise ValueError("timing needs at least one input to time")
     if warmup < 0:
         raise ValueError(f"warmup must be >= 0, got {warmup}")
-    for k in range(warmup):
-        call(inputs[k % len(inputs)])
-    times = []
+    for call in calls.values():
+        for k in range(warmup):
+            call(inputs[k % len(inputs)])
+    times: dict[str, list[float]] = {name: [] for name in calls}
     for x in inputs:
-        _synchronise(device)
-        start = time.perf_counter()
-        call(x)
-        _synchronise(device)
-        times.append(1000.0 * (time.perf_counter() - start))
-    return Timing(tuple(times), warmup, _threads())
+        for name, call in calls.items():
+            _synchronise(device)
+            start = time.perf_counter()
+            call(x)
+            _synchronise(device)
+            times[name].append(1000.0 * (time.perf_counter() - start))
+    return {name: Timing(tuple(t), warmup, _threads()) for name, t in times.items()}

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from bcirun.timing import Timing, time_calls
+from bcirun.timing import Timing, time_calls, time_side_by_side
 
 
 def test_warmup_calls_come_first_and_are_not_timed() -> None:
@@ -48,3 +48,13 @@ def test_torch_threads_are_recorded() -> None:
 def test_bad_arguments_are_refused(inputs: list[int], warmup: int, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         time_calls(lambda x: x, inputs, warmup=warmup)
+
+
+def test_side_by_side_timing_takes_turns_after_every_warm_up():
+    seen: list[str] = []
+    timings = time_side_by_side({"a": lambda x: seen.append(f"a{x}"),
+                                 "b": lambda x: seen.append(f"b{x}")}, [1, 2], warmup=1)
+    assert seen == ["a1", "b1", "a1", "b1", "a2", "b2"]
+    assert {k: (t.runs, t.warmup) for k, t in timings.items()} == {"a": (2, 1), "b": (2, 1)}
+    with pytest.raises(ValueError, match="at least one call"):
+        time_side_by_side({}, [1])

@@ -11,6 +11,9 @@ profile:
   box_reduced_channels: 256      # class/box head: ROI channels before its MLP
   box_representation: 1024       # class/box head: MLP width
   grasp_hidden: [1024, 1024]     # grasp head: widths of its hidden FC layers
-  rpn_post_nms_top_n: [2000, 300]  # proposals kept after NMS: training, testing
+  rpn_post_nms_top_n: [2000, 300]  # proposals kept after NMS: training, testing (inference;
+                                   # Faster R-CNN's 300, each costs the class/box head once)
   rois_per_image: 128            # ROIs sampled per image for the head losses
+  detections_per_image: 100      # inference: detections kept after the class-wise NMS
+                                 # (torchvision's 100); the grasp branch runs once on each
   stream_stride: 8               # stride of the merged map; 4 is an ablation (oognet.model.backbone)

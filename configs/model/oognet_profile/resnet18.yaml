@@ -11,4 +11,5 @@ profile:
   grasp_hidden: [256, 256]
   rpn_post_nms_top_n: [300, 100]
   rois_per_image: 64
+  detections_per_image: 100
   stream_stride: 8

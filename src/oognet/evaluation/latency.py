@@ -1,15 +1,22 @@
-"""OOGNet against torchvision's Faster R-CNN on this machine: inference latency of one frame
-and the time and peak memory of one end-to-end training step.
+"""OOGNet against torchvision's Faster R-CNN on this machine: inference latency of one frame,
+where OOGNet's inference time goes, and the time and peak memory of one end-to-end training
+step.
 
 Models, all with random weights: OOGNet's thesis configuration (two-stream ResNet-101, 224 px
 network input, frozen batch norm as with ImageNet weights), its CPU profile (ResNet-18, 128 px
 network input, batch norm), and ``fasterrcnn_resnet50_fpn(weights=None,
-weights_backbone=None)`` at ``min_size = max_size = 224``. Inference: eval mode, batch 1, one
-224 x 224 RGB-D frame (or, for another frame size, every model at that size), timed by
-:func:`bcirun.timing.time_calls` (median and 90th percentile over the timed calls after the
-warm-up). Random weights score every class alike, so every model would return its full 100
-detections and OOGNet's grasp branch (a ResNet deep end per detection, 4.4.2) would dominate;
-detections are capped per image (a scene has 3-5 objects, 4.6.1) and the count is reported.
+weights_backbone=None)`` at ``min_size = max_size = 224``. Inference: eval mode under
+``torch.inference_mode``, batch 1, one 224 x 224 RGB-D frame (or, for another frame size,
+every model resized to that frame itself: ``min_size``, ``max_size`` = its shorter and longer
+side), OOGNet through its fast inference path (:func:`oognet.model.inference.
+optimise_for_inference`; with ``eager`` also the eager model, ``<name>_eager``). The models
+of one frame size are timed side by side (:func:`bcirun.timing.time_side_by_side`: median
+and 90th percentile over the timed calls after the warm-up), so their ratio does not follow
+the machine's load. Random weights score every class alike, so every model would return its
+full 100 detections and OOGNet's grasp branch (a ResNet deep end per detection, 4.4.2) would
+dominate; detections are capped per image (a scene has 3-5 objects, 4.6.1) and the count is
+reported. :func:`profile_inference` splits one OOGNet call into its parts (the
+``oognet.*`` ``record_function`` scopes of :meth:`oognet.model.OOGNet.detect`).
 Training: one SGD step of the end-to-end stage (RPN + eq. 4.8 losses, backward, update) on a
 fixed synthetic batch with 3 objects per image, each OOGNet configuration in its own process
 so that the peak memory is its own: CPU the peak resident set size (``resource.getrusage``),
@@ -30,8 +37,9 @@ from torch import Tensor, nn
 from torchvision.models.detection import fasterrcnn_resnet50_fpn
 
 from bcirun.tables import markdown_table
-from bcirun.timing import time_calls
-from oognet.model import oognet
+from bcirun.timing import time_calls, time_side_by_side
+from oognet.model import OOGNet, oognet
+from oognet.model.inference import optimise_for_inference
 
 SIZE = 224  # px, the thesis' square frame
 N_CLASSES = 17  # the rendered dataset's classes (4.6.1)
@@ -40,14 +48,27 @@ OOGNET_CONFIGS = {  # name -> oognet() arguments (random weights, as each profil
     "oognet_resnet18": {"backbone": "resnet18", "norm": "bn"},
 }
 MODELS = (*OOGNET_CONFIGS, "fasterrcnn_resnet50_fpn")
+EAGER = "_eager"  # suffix of an OOGNet timed through its eager model
 # The machine-readable summary: model -> the name of its line
-SUMMARY_NAMES = {"oognet_resnet101": "oognet_r101", "fasterrcnn_resnet50_fpn": "frcnn_r50_fpn"}
+SUMMARY_NAMES = {"oognet_resnet101": "oognet_r101", "fasterrcnn_resnet50_fpn": "frcnn_r50_fpn",
+                 f"oognet_resnet101{EAGER}": f"oognet_r101{EAGER}"}
+# The fast inference path built up one change at a time: name -> optimise_for_inference options
+FAST_PATH_STEPS = {
+    "eager": None,
+    "+ batch norm folded": {"pool_reduced": False, "channels_last": False},
+    "+ reduction before ROI pooling": {"channels_last": False},
+    "+ channels_last": {},
+}
+# The record_function scopes of one OOGNet inference call, in call order
+PROFILE_PARTS = ("transform", "backbone", "rpn", "box_head", "box_nms", "grasp_branch",
+                 "postprocess")
 
 
 @dataclass(frozen=True)
 class BenchSettings:
     """How the benchmark runs: device, torch threads, timed calls, untimed warm-up calls,
-    images per training step, detections per image at most."""
+    images per training step, detections per image at most, whether OOGNet's eager model is
+    timed too."""
 
     device: str = "cpu"
     threads: int = 2
@@ -55,6 +76,7 @@ class BenchSettings:
     warmup: int = 3
     batch: int = 2
     detections: int = 10
+    eager: bool = False  # also time OOGNet's eager model beside its fast inference path
 
 
 def frame_name(size: tuple[int, int]) -> str:
@@ -63,17 +85,18 @@ def frame_name(size: tuple[int, int]) -> str:
 
 
 def build(name: str, detections: int, size: tuple[int, int] = (SIZE, SIZE)) -> nn.Module:
-    """One of :data:`MODELS` with random weights, at most ``detections`` per image; at another
-    frame ``size`` (h, w) than 224 x 224 every model resizes to the frame itself."""
+    """One of :data:`MODELS` with random weights (seeded), at most ``detections`` per image; at
+    another frame ``size`` (h, w) than 224 x 224 every model resizes to the frame itself."""
     at_frame = {} if size == (SIZE, SIZE) else {"min_size": size[0], "max_size": max(size)}
-    if name in OOGNET_CONFIGS:
-        model = oognet(N_CLASSES, pretrained=False, **OOGNET_CONFIGS[name], **at_frame)
-    else:
-        model = fasterrcnn_resnet50_fpn(weights=None, weights_backbone=None,
-                                        num_classes=N_CLASSES + 1,
-                                        **({"min_size": SIZE, "max_size": SIZE} | at_frame))
-    model.roi_heads.detections_per_img = detections
-    return model
+    with torch.random.fork_rng():  # the same weights, proposals and detections in every run
+        torch.manual_seed(0)
+        if name in OOGNET_CONFIGS:
+            return oognet(N_CLASSES, pretrained=False, **OOGNET_CONFIGS[name], **at_frame,
+                          detections_per_image=detections)
+        return fasterrcnn_resnet50_fpn(weights=None, weights_backbone=None,
+                                       num_classes=N_CLASSES + 1,
+                                       box_detections_per_img=detections,
+                                       **({"min_size": SIZE, "max_size": SIZE} | at_frame))
 
 
 def frame(seed: int = 0, size: tuple[int, int] = (SIZE, SIZE)) -> tuple[Tensor, Tensor]:
@@ -108,24 +131,116 @@ def network_input(model: nn.Module) -> int:
     return int(min(model.transform.min_size[0], model.transform.max_size))
 
 
-def bench_inference(name: str, settings: BenchSettings,
-                    size: tuple[int, int] = (SIZE, SIZE)) -> dict[str, Any]:
-    """Latency of one frame of ``size`` through model ``name``: a result row."""
+def inference_model(name: str, detections: int, size: tuple[int, int] = (SIZE, SIZE),
+                    ) -> nn.Module:
+    """Model ``name`` (of :data:`MODELS`, an OOGNet's with :data:`EAGER` appended for its
+    eager model) in eval mode, as it is timed: an OOGNet through its fast inference path."""
+    eager = name.endswith(EAGER)
+    model = build(name.removesuffix(EAGER), detections, size).eval()
+    return optimise_for_inference(model) if isinstance(model, OOGNet) and not eager else model
+
+
+def bench_inference(names: Sequence[str], settings: BenchSettings,
+                    size: tuple[int, int] = (SIZE, SIZE)) -> list[dict[str, Any]]:
+    """Latency of one frame of ``size`` through each model of ``names``
+    (:func:`inference_model`), timed side by side: one result row each."""
     device = torch.device(settings.device)
-    model = build(name, settings.detections, size).to(device).eval()
+    models = {name: inference_model(name, settings.detections, size).to(device)
+              for name in names}
     rgb, depth = (x.to(device) for x in frame(0, size))
     image = rgb.float() / 255
-    last: list[list[dict[str, Tensor]]] = []
+    last: dict[str, list[dict[str, Tensor]]] = {}
 
-    def call(_: None) -> None:
-        last[:] = [model([rgb], [depth]) if name in OOGNET_CONFIGS else model([image])]
+    def caller(name: str, model: nn.Module) -> Any:
+        def call(_: None) -> None:
+            last[name] = model([rgb], [depth]) if isinstance(model, OOGNet) else model([image])
+        return call
 
-    with torch.no_grad():
-        timing = time_calls(call, [None] * settings.runs, warmup=settings.warmup, device=device)
-    return {"benchmark": "inference", "model": name, "frame": frame_name(size),
-            "network_input_px": network_input(model), "device": settings.device, "batch": 1,
-            **timing.row(), "detections": int(last[0][0]["boxes"].shape[0]),
-            "peak_memory_mb": "", "memory": ""}
+    with torch.inference_mode():
+        timings = time_side_by_side({n: caller(n, m) for n, m in models.items()},
+                                    [None] * settings.runs, warmup=settings.warmup,
+                                    device=device)
+    return [{"benchmark": "inference", "model": name, "frame": frame_name(size),
+             "network_input_px": network_input(models[name]), "device": settings.device,
+             "batch": 1, **timings[name].row(), "detections": int(last[name][0]["boxes"].shape[0]),
+             "peak_memory_mb": "", "memory": ""} for name in names]
+
+
+def bench_fast_path_steps(settings: BenchSettings, size: tuple[int, int] = (SIZE, SIZE),
+                          ) -> list[dict[str, Any]]:
+    """OOGNet ResNet-101 on one frame of ``size`` with each change of its fast inference path
+    added in turn (:data:`FAST_PATH_STEPS`), timed side by side: one row per step, with its
+    speed-up over the eager model."""
+    eager = build("oognet_resnet101", settings.detections, size).eval()
+    models = {step: eager if options is None else optimise_for_inference(eager, **options)
+              for step, options in FAST_PATH_STEPS.items()}
+    rgb, depth = frame(0, size)
+    with torch.inference_mode():
+        timings = time_side_by_side({step: (lambda _, m=m: m([rgb], [depth]))
+                                     for step, m in models.items()},
+                                    [None] * settings.runs, warmup=settings.warmup)
+    base = timings["eager"].median_ms
+    return [{"benchmark": "fast_path_step", "model": "oognet_resnet101", "step": step,
+             "frame": frame_name(size), **t.row(), "speed_up": round(base / t.median_ms, 2)}
+            for step, t in timings.items()]
+
+
+def steps_markdown(rows: list[dict[str, Any]]) -> str:
+    """Rows of :func:`bench_fast_path_steps` as a Markdown table, with a trailing newline."""
+    return markdown_table(["frame", "step", "median (ms)", "p90 (ms)", "speed-up"],
+                          [[r["frame"], r["step"], r["median_ms"], r["p90_ms"],
+                            f"{r['speed_up']:.2f}x"] for r in rows]) + "\n"
+
+
+def profile_inference(model: OOGNet, size: tuple[int, int] = (SIZE, SIZE), runs: int = 3,
+                      ) -> dict[str, Any]:
+    """Where one OOGNet inference call's time goes: ``runs`` calls on :func:`frame` of
+    ``size`` under ``torch.profiler`` (CPU), after one untimed call.
+
+    Parameters
+    ----------
+    model : OOGNet
+        In eval mode (eager or :func:`oognet.model.inference.optimise_for_inference`).
+    size : (int, int)
+        Frame height and width (px).
+    runs : int
+        Profiled calls.
+
+    Returns
+    -------
+    dict
+        ``parts``: per :data:`PROFILE_PARTS` scope and ``other`` (the call outside them) the
+        CPU time in ms per call and its share; ``ops``: the 8 operators of most self CPU time,
+        ms per call; ``proposals`` and ``detections`` per image; ``total_ms`` per call.
+    """
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    rgb, depth = frame(0, size)
+    proposals: list[int] = []
+    hook = model.rpn.register_forward_hook(
+        lambda _m, _i, out: proposals.append(int(out[0][0].shape[0])))
+    try:
+        with torch.inference_mode():
+            model([rgb], [depth])
+            with (torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU])
+                  as prof, torch.profiler.record_function("oognet.call")):
+                for _ in range(runs):
+                    out = model([rgb], [depth])
+    finally:
+        hook.remove()
+    events = {e.key: e for e in prof.key_averages()}
+    total = events["oognet.call"].cpu_time_total / 1000 / runs
+    parts = {p: events[f"oognet.{p}"].cpu_time_total / 1000 / runs if f"oognet.{p}" in events
+             else 0.0 for p in PROFILE_PARTS}
+    parts["other"] = max(0.0, total - sum(parts.values()))
+    ops = sorted((e for e in prof.key_averages() if not e.key.startswith("oognet.")),
+                 key=lambda e: e.self_cpu_time_total, reverse=True)[:8]
+    return {"parts": [{"part": p, "ms": round(ms, 1), "share": round(ms / total, 3)}
+                      for p, ms in parts.items()],
+            "ops": [{"op": e.key, "ms": round(e.self_cpu_time_total / 1000 / runs, 1),
+                     "calls": e.count // runs} for e in ops],
+            "proposals": proposals[-1], "detections": int(out[0]["boxes"].shape[0]),
+            "total_ms": round(total, 1)}
 
 
 def bench_train_step(name: str, settings: BenchSettings) -> dict[str, Any]:
@@ -159,9 +274,10 @@ def bench_train_step(name: str, settings: BenchSettings) -> dict[str, Any]:
 
 
 def bench(models: Sequence[str], settings: BenchSettings,
-          sizes: Sequence[tuple[int, int]] = ((SIZE, SIZE),)) -> list[dict[str, Any]]:
-    """Inference rows of every model at every frame size, then the training-step rows of the
-    OOGNet configurations among ``models`` (224 x 224, one fresh process each).
+          sizes: Sequence[tuple[int, int]] = ((SIZE, SIZE),), train: bool = True,
+          ) -> list[dict[str, Any]]:
+    """Inference rows of every model at every frame size, then (``train``) the training-step
+    rows of the OOGNet configurations among ``models`` (224 x 224, one fresh process each).
 
     Parameters
     ----------
@@ -171,6 +287,8 @@ def bench(models: Sequence[str], settings: BenchSettings,
         Device, threads, timed and warm-up calls, batch and detections.
     sizes : sequence of (int, int)
         Frame sizes (h, w) of the inference rows.
+    train : bool
+        Add the training-step rows.
 
     Returns
     -------
@@ -178,10 +296,13 @@ def bench(models: Sequence[str], settings: BenchSettings,
         One row per benchmark, times in milliseconds (:meth:`bcirun.timing.Timing.row`).
     """
     torch.set_num_threads(settings.threads)
-    rows = [bench_inference(name, settings, size) for size in sizes for name in models]
-    train = [name for name in models if name in OOGNET_CONFIGS]
+    timed = [*models, *(f"{m}{EAGER}" for m in models if settings.eager and m in OOGNET_CONFIGS)]
+    rows = [row for size in sizes for row in bench_inference(timed, settings, size)]
+    train_names = [name for name in models if train and name in OOGNET_CONFIGS]
+    if not train_names:
+        return rows
     with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
-        rows += pool.starmap(bench_train_step, [(name, settings) for name in train])
+        rows += pool.starmap(bench_train_step, [(name, settings) for name in train_names])
     return rows
 
 
@@ -200,13 +321,41 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 def summary_lines(rows: list[dict[str, Any]]) -> list[str]:
     """Machine-readable lines per frame size: ``oognet_r101_<frame>: <ms> ms``,
     ``frcnn_r50_fpn_<frame>: <ms> ms`` (median inference latency) and ``ratio_<frame>: <x>``
-    (OOGNet's median over Faster R-CNN's), for the models that were timed."""
-    lines = []
+    (OOGNet's median over Faster R-CNN's), for the models that were timed; where OOGNet's
+    eager model was timed too, its ``oognet_r101_eager_<frame>`` and ``ratio_eager_<frame>``
+    lines come first, for every frame."""
+    eager, lines = [], []
     for size in dict.fromkeys(r["frame"] for r in rows if r["benchmark"] == "inference"):
         medians = {r["model"]: r["median_ms"] for r in rows
                    if r["benchmark"] == "inference" and r["frame"] == size}
         named = {SUMMARY_NAMES[m]: ms for m, ms in medians.items() if m in SUMMARY_NAMES}
+        base = named.get("frcnn_r50_fpn")
+        slow = named.pop(f"oognet_r101{EAGER}", None)
+        if slow is not None:
+            eager.append(f"oognet_r101{EAGER}_{size}: {slow} ms")
+            if base is not None:
+                eager.append(f"ratio{EAGER}_{size}: {slow / base:.2f}")
         lines += [f"{n}_{size}: {ms} ms" for n, ms in named.items()]
         if len(named) == 2:
             lines.append(f"ratio_{size}: {named['oognet_r101'] / named['frcnn_r50_fpn']:.2f}")
-    return lines
+    return eager + lines
+
+
+def profile_markdown(profiles: dict[str, dict[str, Any]]) -> str:
+    """Profiles of :func:`profile_inference` by name (e.g. ``"eager, 224"``) as Markdown: the
+    parts of every profile side by side, then each profile's top operators."""
+    names = list(profiles)
+    first = profiles[names[0]]["parts"]
+    table = markdown_table(
+        ["part", *(f"{n} (ms)" for n in names), *(f"{n} (share)" for n in names)],
+        [[row["part"], *(profiles[n]["parts"][i]["ms"] for n in names),
+          *(f"{100 * profiles[n]['parts'][i]['share']:.0f} %" for n in names)]
+         for i, row in enumerate(first)]
+        + [["total", *(profiles[n]["total_ms"] for n in names), *("100 %" for _ in names)],
+           ["proposals / detections",
+            *(f"{profiles[n]['proposals']} / {profiles[n]['detections']}" for n in names),
+            *("" for _ in names)]])
+    ops = [f"\n{n}: operators of most self CPU time\n\n" + markdown_table(
+        ["operator", "ms per call", "calls per call"],
+        [[o["op"], o["ms"], o["calls"]] for o in p["ops"]]) for n, p in profiles.items()]
+    return table + "\n" + "\n".join(ops) + "\n"

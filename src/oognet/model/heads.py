@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor, nn
+from torch.autograd.profiler import record_function
 from torchvision.models.detection.faster_rcnn import TwoMLPHead
 from torchvision.models.detection.roi_heads import RoIHeads
 from torchvision.ops import MultiScaleRoIAlign
@@ -78,6 +79,28 @@ class RoIBoxHead(nn.Sequential):
             nn.MaxPool2d(2),
             TwoMLPHead(reduced_channels * (roi_size // 2) ** 2, representation_size))
         self.out_channels = representation_size
+
+    def reduce_map(self, feature_map: Tensor) -> Tensor:
+        """The 1×1 reduction without its bias on the whole map ``(N, C, h, w)`` ->
+        ``(N, reduced, h, w)``: the first half of :meth:`from_reduced`'s path (see there)."""
+        return nn.functional.conv2d(feature_map, self[0].weight)
+
+    def from_reduced(self, pooled: Tensor) -> Tensor:
+        """``(R, reduced, 14, 14)`` ROIs pooled from :meth:`reduce_map`'s map -> ``(R, rep)``.
+
+        RoIAlign is linear in the map (each bin a weighted sum of map cells, weights summing
+        to 1, or 0 for samples outside the map), and so is the bias-free 1×1 conv: pooling
+        the reduced map and adding the bias after equals reducing every pooled ROI, up to
+        float rounding, at the cost of one reduction of the map instead of one per ROI and
+        a pooling of ``reduced`` channels instead of ``C``. The 2×2 max pool commutes with
+        adding a per-channel bias and with ReLU (monotone), so it comes first and the other
+        two run on a quarter of the cells.
+        """
+        x = self[2](pooled)
+        bias = self[0].bias
+        if bias is not None:
+            x = x + bias.reshape(1, -1, 1, 1)
+        return self[3](torch.relu(x))
 
 
 class RoIResNetHead(nn.Sequential):
@@ -205,6 +228,9 @@ class OOGNetRoIHeads(RoIHeads):
         self.grasp_decoder = GraspDecoder(self.grasp_coder)
         self.box_weight = box_weight
         self.grasp_weight = grasp_weight
+        # Inference: reduce the map before pooling the proposals (RoIBoxHead.from_reduced,
+        # same outputs up to float rounding); set by oognet.model.inference.
+        self.pool_reduced = False
         if grasp_target not in GRASP_TARGETS:
             raise ValueError(f"grasp_target must be one of {GRASP_TARGETS}, got {grasp_target!r}")
         self.grasp_target = grasp_target  # which rectangle a ROI regresses (oognet.model.targets)
@@ -350,22 +376,37 @@ class OOGNetRoIHeads(RoIHeads):
             return best_cell_codes(quality, cell_codes)
         return select_class_grasps(out, torch.cat(labels), self.grasp_head.code_size)
 
+    def _box_features(self, features: dict[str, Tensor], proposals: list[Tensor],
+                      image_shapes: list[tuple[int, int]]) -> Tensor:
+        """The class/box head's features ``(R, rep)`` of the proposals at inference: pooled
+        ROIs through the head, or with ``pool_reduced`` (an :class:`RoIBoxHead` only) ROIs
+        pooled from the reduced map (:meth:`RoIBoxHead.from_reduced`)."""
+        if hasattr(self.box_head, "reduce_map") and self.pool_reduced:  # hasattr: static
+            reduced = {"0": self.box_head.reduce_map(features["0"])}
+            return self.box_head.from_reduced(self.box_roi_pool(reduced, proposals,
+                                                                image_shapes))
+        return self.box_head(self.box_roi_pool(features, proposals, image_shapes))
+
     def _detect(self, features: dict[str, Tensor], proposals: list[Tensor],
                 image_shapes: list[tuple[int, int]]) -> list[dict[str, Tensor]]:
-        pooled = self.box_roi_pool(features, proposals, image_shapes)
-        class_logits, box_regression = self.box_predictor(self.box_head(pooled))
+        with record_function("oognet.box_head"):
+            class_logits, box_regression = self.box_predictor(
+                self._box_features(features, proposals, image_shapes))
         # r may be 0 (no proposal left); c4 = 4 (K + 1)
         r, c4 = box_regression.shape[0], box_regression.shape[1]
         box_regression = (box_regression.reshape(r, c4 // 4, 4) * self.box_std
                           + self.box_mean).reshape(r, c4)
-        boxes, scores, labels = self.postprocess_detections(
-            class_logits, box_regression, proposals, image_shapes)
+        with record_function("oognet.box_nms"):
+            boxes, scores, labels = self.postprocess_detections(
+                class_logits, box_regression, proposals, image_shapes)
         detections = torch.cat(boxes)
-        if detections.shape[0]:
-            codes = self.grasp_codes(features, boxes, image_shapes, labels)
-            grasps = self.grasp_decoder(codes * self.grasp_std + self.grasp_mean, detections)
-        else:
-            grasps = detections.new_zeros((0, 5))
+        with record_function("oognet.grasp_branch"):
+            if detections.shape[0]:
+                codes = self.grasp_codes(features, boxes, image_shapes, labels)
+                grasps = self.grasp_decoder(codes * self.grasp_std + self.grasp_mean,
+                                            detections)
+            else:
+                grasps = detections.new_zeros((0, 5))
         per_image = grasps.split([b.shape[0] for b in boxes])
         # Indexed loop, not zip(): TorchScript has no zip(strict=...).
         return [{"boxes": boxes[i], "labels": labels[i], "scores": scores[i],

@@ -26,6 +26,7 @@ from typing import Any
 
 import torch
 from torch import Tensor, nn
+from torch.autograd.profiler import record_function
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
 from torchvision.models.detection.rpn import RegionProposalNetwork
 from torchvision.models.detection.transform import GeneralizedRCNNTransform
@@ -151,13 +152,19 @@ class OOGNet(nn.Module):
         if self.training:
             raise RuntimeError("detect() needs eval mode: call model.eval() first")
         original_sizes: list[tuple[int, int]] = [(x.shape[1], x.shape[2]) for x in images]
-        batch, _ = self.transform(images)
-        features = self.backbone(batch.tensors)
-        proposals, _ = self.rpn(batch, features)
+        with record_function("oognet.transform"):
+            batch, _ = self.transform(images)
+        with record_function("oognet.backbone"):
+            features = self.backbone(batch.tensors)
+        with record_function("oognet.rpn"):
+            proposals, _ = self.rpn(batch, features)
         detections, _ = self.roi_heads(features, proposals, batch.image_sizes)
-        detections = self.transform.postprocess(detections, batch.image_sizes, original_sizes)
-        for i, det in enumerate(detections):
-            det["grasps"] = resize_grasps(det["grasps"], batch.image_sizes[i], original_sizes[i])
+        with record_function("oognet.postprocess"):
+            detections = self.transform.postprocess(detections, batch.image_sizes,
+                                                    original_sizes)
+            for i, det in enumerate(detections):
+                det["grasps"] = resize_grasps(det["grasps"], batch.image_sizes[i],
+                                              original_sizes[i])
         return detections
 
 
@@ -261,6 +268,7 @@ def oognet(num_classes: int, backbone: str = "resnet101",
         init_new_layers_(new)
     roi_heads = OOGNetRoIHeads(roi_pool(), roi_box_head, box_predictor, grasp_head, coder,
                                batch_size_per_image=opts["rois_per_image"],
+                               detections_per_img=opts["detections_per_image"],
                                box_weight=float(box_weight), grasp_weight=float(grasp_weight),
                                grasp_target=grasp_target)
     # Both streams take ImageNet-normalised input; the depth stream's grey-as-RGB image too.
