@@ -21,3 +21,5 @@ crop_s: null          # L s: train on sliding crops of L s, test on the mean ove
 n_crops: 5            # crops per epoch, evenly spaced (used only with crop_s)
 pretrain: null        # other_subjects: pre-train projection + CNN on the other subjects, fine-tune on each fold
 pretrain_epochs: 20   # epochs of that pre-training (best validation loss on the other subjects kept)
+tune_weight_decay: null        # [a, b, ...]: per fold, one fit per weight decay, the lowest validation loss kept
+early_stopping_patience: null  # N: stop a fit after N epochs without a lower validation loss

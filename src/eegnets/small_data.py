@@ -17,6 +17,10 @@ per class over a few sessions), each off by default so that the plain thesis rec
 - Sliding crops (``model.crop_s: L``, ``model.n_crops: n``): the CNN reads windows of L
   seconds; every epoch gives n evenly spaced crops, all of them training (and validation)
   examples, and a test trial's class probabilities are the mean over its n crops.
+- Weight decay tuned on the inner split (``model.tune_weight_decay: [a, b, ...]``): one fit
+  per value on the fold's fitting trials, the one with the lowest loss on the training
+  part's validation share kept; ``model.early_stopping_patience: N`` ends a fit after N
+  epochs without a lower validation loss (the best checkpoint is kept either way).
 - Pre-training on the other subjects (``model.pretrain: other_subjects``,
   ``model.pretrain_epochs``): before a subject's folds, the projection and the CNN are
   fitted on every trial of the other subjects of the run (after ``model.align``, which puts

@@ -28,7 +28,7 @@ import lightning as L
 import numpy as np
 import torch
 from hydra.utils import instantiate
-from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import Logger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
@@ -98,14 +98,18 @@ class Pretrained:
 
 def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
                 protocol: str, seed: int, member: int = 0, pretrained: Pretrained | None = None,
-                version: str | None = None, max_epochs: int | None = None
+                version: str | None = None, max_epochs: int | None = None,
+                weight_decay: float | None = None
                 ) -> tuple[EEGDecoder, EEGDataModule, L.Trainer, str | None]:
     """Train ensemble member ``member`` (0: the only one of a plain run) of run ``run`` with
     ``seed``; returns it, its data module, its trainer and its best checkpoint (lowest
     validation loss; ``None`` under fast_dev_run). With ``pretrained`` the decoder starts
     from its weights and keeps its projection (fine-tuning). Checkpoint and logs are named
     ``sub-<subject>_<version>``, by default ``run-<run>`` (ensemble member ``k`` > 0:
-    ``run-<run>_member-<k>``); ``max_epochs`` replaces ``trainer.max_epochs``."""
+    ``run-<run>_member-<k>``); ``max_epochs`` and ``weight_decay`` replace
+    ``trainer.max_epochs`` and ``model.optimizer.weight_decay``. With
+    ``model.early_stopping_patience`` N a fit stops after N epochs without a lower
+    validation loss."""
     version = version or f"run-{run}" + (f"_member-{member}" if member else "")
     name = f"sub-{epochs.subject:02d}_{version}"
     L.seed_everything(seed, workers=True, verbose=False)
@@ -125,8 +129,9 @@ def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Pa
         ch_names=epochs.ch_names, class_names=epochs.class_names, sfreq=epochs.sfreq,
         n_times=dm.n_times, n_components=dm.n_components,
         net=OmegaConf.to_container(cfg.model.net, resolve=True),
-        optimizer=partial(make_optimizer,
-                          **OmegaConf.to_container(cfg.model.optimizer, resolve=True)),
+        optimizer=partial(make_optimizer, **{
+            **OmegaConf.to_container(cfg.model.optimizer, resolve=True),
+            **({} if weight_decay is None else {"weight_decay": weight_decay})}),
         reject_threshold=cfg.data.reject_threshold,
         class_weights=dm.class_weights() if cfg.data.balance_classes else None,
         paradigm=OmegaConf.to_container(cfg.data.paradigm, resolve=True))
@@ -137,8 +142,10 @@ def _fit_member(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Pa
     ckpt = ModelCheckpoint(dirpath=output_dir / "checkpoints", filename=name,
                            monitor="val_loss", mode="min", save_top_k=1,
                            enable_version_counter=False)
+    patience = cfg.model.get("early_stopping_patience")
+    stop = [] if patience is None else [EarlyStopping("val_loss", patience=int(patience))]
     epochs_override = {} if max_epochs is None else {"max_epochs": max_epochs}
-    trainer = instantiate(cfg.trainer, callbacks=[ckpt], **epochs_override,
+    trainer = instantiate(cfg.trainer, callbacks=[ckpt, *stop], **epochs_override,
                           logger=_logger(cfg.get("logger"), epochs.subject, version),
                           plugins=[AtomicCheckpointIO()], default_root_dir=str(output_dir))
     trainer.fit(decoder, datamodule=dm)
@@ -163,6 +170,27 @@ def pretrain_on_others(cfg: DictConfig, units: list[SubjectEpochs], index: int,
     return Pretrained(dm.projection, state, len(dm.fit_idx))
 
 
+def _fit_tuned(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
+               protocol: str, seed: int, pretrained: Pretrained | None
+               ) -> tuple[EEGDecoder, EEGDataModule, L.Trainer, str | None, float]:
+    """:func:`_fit_member` 0 and its weight decay. With ``model.tune_weight_decay`` (a list)
+    one fit per value on the same fitting / validation split (same seed; checkpoints
+    ``run-<run>_wd-<value>``), the one with the lowest validation loss kept: the weight
+    decay is tuned on the training part's validation share, never on the test fold."""
+    grid = cfg.model.get("tune_weight_decay")
+    if not grid:
+        return (*_fit_member(cfg, epochs, run, output_dir, protocol, seed,
+                             pretrained=pretrained), float(cfg.model.optimizer.weight_decay))
+    fits = []
+    for wd in map(float, grid):
+        fit = _fit_member(cfg, epochs, run, output_dir, protocol, seed, pretrained=pretrained,
+                          version=f"run-{run}_wd-{wd:g}", weight_decay=wd)
+        score = fit[2].checkpoint_callback.best_model_score
+        fits.append((float("inf") if score is None else float(score), wd, fit))
+    _, wd, fit = min(fits, key=lambda f: f[0])
+    return (*fit, wd)
+
+
 def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: Path,
                  protocol: str | None = None, pretrained: Pretrained | None = None) -> dict:
     """Train and test one decoder for ``epochs.subject`` on run ``run`` of ``protocol``
@@ -173,15 +201,17 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
     split (member k seeded ``seed + 1_000_003 k``, which also draws its validation share),
     averages their class probabilities on the test trials and decides once; member 0 is
     the plain decoder and keeps its checkpoint name. With ``model.crop_s`` a test trial's
-    probabilities are the mean over its sliding crops (and members)."""
+    probabilities are the mean over its sliding crops (and members). With
+    ``model.tune_weight_decay`` member 0's weight decay is chosen by :func:`_fit_tuned`
+    (the row's ``weight_decay``) and the other members use it."""
     seed = run_seed(cfg.seed, epochs.subject, run)
     split = cfg.data.split
     protocol = protocol or split.protocol
     n_members = int(cfg.model.get("ensemble") or 1)
     if n_members < 1:
         raise ValueError(f"model.ensemble must be >= 1 (or null), got {n_members}")
-    decoder, dm, trainer, best = _fit_member(cfg, epochs, run, output_dir, protocol, seed,
-                                             pretrained=pretrained)
+    decoder, dm, trainer, best, weight_decay = _fit_tuned(cfg, epochs, run, output_dir,
+                                                          protocol, seed, pretrained)
     if n_members == 1 and dm.crop_samples is None:
         trainer.test(decoder, datamodule=dm, ckpt_path=best, verbose=False)
         confusion = decoder.test_confusion_
@@ -190,7 +220,7 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
     else:
         members = [(decoder, best)] + [
             _fit_member(cfg, epochs, run, output_dir, protocol, seed + 1_000_003 * k, k,
-                        pretrained=pretrained)[::3]
+                        pretrained=pretrained, weight_decay=weight_decay)[::3]
             for k in range(1, n_members)]
         X_test = dm.examples(dm.test_idx)[0]  # (n x crops, C, T'), an epoch's crops together
         n_views = n_members * (dm.n_crops if dm.crop_samples is not None else 1)
@@ -215,7 +245,7 @@ def fit_and_test(cfg: DictConfig, epochs: SubjectEpochs, run: int, output_dir: P
             "held_out": held_out,
             "n_fit": len(dm.fit_idx), "n_val": len(dm.val_idx), "n_test": len(dm.test_idx),
             **scores.as_dict(), "ba": balanced_accuracy(confusion), "auc": auc,
-            "ct_s": ct, "checkpoint": best or "",
+            "ct_s": ct, "weight_decay": weight_decay, "checkpoint": best or "",
             "confusion": confusion}
 
 

@@ -35,7 +35,7 @@ from eegnets.thesis_tables.mi_references import (
     parse_variants,
     window_overrides,
 )
-from eegnets.training import _fit_member, pretrain_on_others, run_experiment
+from eegnets.training import _fit_member, fit_and_test, pretrain_on_others, run_experiment
 
 TINY_SOURCE = {"n_subjects": 1, "n_sessions": 2, "trials_per_session": 6}
 # mean |x| (V) of session 1 of TINY_SOURCE: the generator's own draws (session_drift=0
@@ -162,6 +162,8 @@ def test_window_and_variant_options():
                                           "data.paradigm.tmax_s=2.5"]
     assert parse_variants(["EA=model.align=euclidean,model.ensemble=3"]) == {
         "CSP + CNN, EA": ["model.align=euclidean", "model.ensemble=3"]}
+    assert parse_variants(["wd=model.tune_weight_decay=[0.01,0.1],runs=5"]) == {
+        "CSP + CNN, wd": ["model.tune_weight_decay=[0.01,0.1]", "runs=5"]}
     with pytest.raises(ValueError, match="--variant"):
         parse_variants(["EA"])
 
@@ -273,3 +275,28 @@ def test_pretraining_is_refused_across_subjects_and_for_unknown_methods(tmp_path
         with pytest.raises(ValueError, match=message):
             run_experiment(_pretrain_config(tmp_path, override), tmp_path)
     assert not (tmp_path / "checkpoints").exists()             # refused before any fit
+
+
+def _best_val_loss(path):
+    state = torch.load(path, weights_only=False)["callbacks"]
+    return float(next(v["best_model_score"] for k, v in state.items()
+                      if k.startswith("ModelCheckpoint")))
+
+
+def test_weight_decay_tuned_on_the_validation_share_and_early_stopping(tmp_path):
+    cfg = compose_run_config(["data=synthetic_mi_small", "data.source.n_subjects=1",
+                              "trainer.max_epochs=3", "model.tune_weight_decay=[0.0,0.5]"],
+                             tmp_path)
+    source, paradigm = instantiate(cfg.data.source), Paradigm.from_config(cfg.data.paradigm)
+    e = load_subject_epochs(source, 1, paradigm)
+    row = fit_and_test(cfg, e, 0, tmp_path, "kfold")
+    losses = {wd: _best_val_loss(tmp_path / "checkpoints" / f"sub-01_run-0_wd-{wd:g}.ckpt")
+              for wd in (0.0, 0.5)}
+    assert row["weight_decay"] == min(losses, key=losses.get)
+    assert row["checkpoint"].endswith(f"wd-{row['weight_decay']:g}.ckpt")
+    # patience 0: the fit ends at the first epoch without a lower validation loss
+    cfg = compose_run_config(["data=synthetic_mi_small", "data.source.n_subjects=1",
+                              "trainer.max_epochs=60", "model.early_stopping_patience=0"],
+                             tmp_path / "stop")
+    *_, trainer, _ = _fit_member(cfg, e, 0, tmp_path / "stop", "kfold", 0)
+    assert trainer.current_epoch < 59 and trainer.should_stop

@@ -53,15 +53,28 @@ def window_overrides(tmin_s: float | None, tmax_s: float | None) -> list[str]:
             *([f"data.paradigm.tmax_s={tmax_s}"] if tmax_s is not None else [])]
 
 
+def _split_overrides(text: str) -> list[str]:
+    """``"a=1,b=[2,3]"`` -> ``["a=1", "b=[2,3]"]``: commas inside brackets stay (a Hydra
+    list value)."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += (ch in "[{(") - (ch in "]})")
+        if ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return [p for p in (*parts, text[start:]) if p]
+
+
 def parse_variants(items: Sequence[str]) -> dict[str, list[str]]:
-    """``["EA=model.align=euclidean", "wd=model.optimizer.weight_decay=0.1,runs=5"]`` ->
-    ``{"CSP + CNN, EA": [...], ...}``: a name, ``=``, comma-separated Hydra overrides."""
+    """``["EA=model.align=euclidean", "wd=model.tune_weight_decay=[0.01,0.1],runs=5"]`` ->
+    ``{"CSP + CNN, EA": [...], ...}``: a name, ``=``, comma-separated Hydra overrides (a
+    bracketed list value keeps its commas)."""
     out = {}
     for item in items:
         name, sep, rest = item.partition("=")
         if not sep or not name or "=" not in rest:
             raise ValueError(f"--variant must be NAME=KEY=VALUE[,KEY=VALUE...], got {item!r}")
-        out[f"CSP + CNN, {name}"] = [o for o in rest.split(",") if o]
+        out[f"CSP + CNN, {name}"] = _split_overrides(rest)
     return out
 
 
