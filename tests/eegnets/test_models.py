@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -69,6 +71,19 @@ def test_predict_proba_decides_in_eval_mode_and_keeps_the_callers_mode():
     dec.eval()
     torch.testing.assert_close(dec.predict_proba(x), expected)
     assert not dec.training
+
+
+def test_elu_after_the_max_pooling_gives_the_output_of_elu_before_it():
+    torch.manual_seed(0)
+    net = EEGCNN(n_chans=4, n_outputs=3, n_times=256, pool_time=(4, 4, 4)).eval()
+    elu_first = copy.deepcopy(net)
+    f = elu_first.features
+    for i in (2, 6, 10):                      # (conv, bn, pool, elu) -> (conv, bn, elu, pool)
+        assert isinstance(f[i], torch.nn.MaxPool2d) and isinstance(f[i + 1], torch.nn.ELU)
+        f[i], f[i + 1] = f[i + 1], f[i]
+    x = 3 * torch.randn(8, 4, 256)
+    with torch.no_grad():
+        assert torch.equal(net(x), elu_first(x))
 
 
 def test_decoder_names_expected_input():

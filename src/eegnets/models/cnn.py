@@ -12,7 +12,11 @@ Design choices the thesis leaves open, and why:
 - pooling (max and the global average) acts along time only, keeping the component axis,
   and "Flatten" then turns the (F, L) map into the feature vector. Averaging over the
   components as well would discard which CSP filter carries the power change, the very
-  information CSP provides (in trials on the synthetic data, accuracy fell to near chance).
+  information CSP provides (in trials on the synthetic data, accuracy fell to near chance);
+- each stage is convolution, batch norm, max-pooling, then ELU: ELU is increasing, so it
+  commutes with max-pooling (the same output, bit for bit) and runs on a pool-th of the
+  samples. On this project's CPUs ELU's ``expm1`` is the slowest operator of the network
+  (about 70 % of a single-trial decision with ELU before the pooling).
 
 Shapes: ``N`` trials, ``L`` input components, ``T`` samples.
 """
@@ -69,7 +73,7 @@ class EEGCNN(nn.Module):
         in_ch = 1
         for out_ch, kt, pt in zip(n_filters, kernel_time, pool_time, strict=True):
             stages += [nn.Conv2d(in_ch, out_ch, (kh, kt), padding="same", bias=False),
-                       nn.BatchNorm2d(out_ch), nn.ELU(), nn.MaxPool2d((1, pt))]
+                       nn.BatchNorm2d(out_ch), nn.MaxPool2d((1, pt)), nn.ELU()]
             in_ch = out_ch
         self.features = nn.Sequential(*stages, nn.AdaptiveAvgPool2d((n_chans, 1)), nn.Flatten())
         layers: list[nn.Module] = []
