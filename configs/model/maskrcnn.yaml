@@ -13,6 +13,13 @@ min_size: 480          # torchvision's resize; 480 / 640 keeps the Kinect's fram
 max_size: 640
 detections_per_img: 100 # most objects returned per image (torchvision's default)
 mask_threshold: 0.5    # mask probability above which a pixel is the object (masks, centroids)
+fpn_channels: 256      # sizes of the parts, torchvision's defaults (oognet.detection.maskrcnn)
+anchor_sizes: [32, 64, 128, 256, 512]  # px of the resized image, one per FPN level P2-P6
+box_head_size: 1024    # width of the box head's two fully connected layers
+mask_head_channels: 256
+rpn_proposals_train: 2000  # RPN proposals kept per image, before and after its NMS
+rpn_proposals_test: 1000
+roi_samples: 512       # proposals sampled per image for the box and mask losses
 optimizer:             # torchvision's reference: SGD, lr 0.02 for 16 images, scaled to batch 2
   name: sgd            # fields of oognet.optim.optimizer_and_schedule
   lr: 2.5e-3

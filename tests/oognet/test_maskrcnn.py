@@ -1,6 +1,7 @@
 """Mask R-CNN object detection and centroids (thesis 4.3.2, eq. 4.3): centroids of hand-made
-masks, the model and its local weights, one training step, the metrics, the detector file,
-and ``train.py experiment=maskrcnn_cpu`` end to end on a toy dataset written here.
+masks, the model, its part sizes and its local weights, one training step, the metrics, the
+detector file, and ``train.py experiment=maskrcnn_cpu`` end to end on a toy dataset written
+here (with tiny overrides of the profile).
 
 Shapes: R objects, H x W the image; toy scenes of 64 x 80 px.
 """
@@ -187,6 +188,46 @@ def test_metrics_on_perfect_and_shifted_predictions(toy_root):
                        np.zeros(0))] * len(gts)
     assert coco_instance_map(gts, empty)["mask_map"] == 0.0
     assert centroid_error(gts, empty)[1] == 0.0
+
+
+def test_centroid_error_is_the_median_over_matched_objects():
+    """Three 40 px squares, predicted 1, 1 and 10 px to the right: the median error is 1 px
+    (a mean would be 4); a detection of the wrong class does not count."""
+    h, w = 60, 200
+    gt_masks = np.zeros((3, h, w), bool)
+    for k in range(3):
+        gt_masks[k, 10:50, 10 + 60 * k:50 + 60 * k] = True
+    gt_boxes = np.array([[10 + 60 * k, 10, 50 + 60 * k, 50] for k in range(3)], float)
+    shifts = [1, 1, 10]
+    masks = np.stack([np.roll(m, d, axis=1) for m, d in zip(gt_masks, shifts, strict=True)])
+    boxes = gt_boxes + np.array([[d, 0, d, 0] for d in shifts])
+    gt = Instances(gt_boxes, np.array([1, 2, 1]), gt_masks)
+    pred = Instances(boxes, np.array([1, 2, 1]), masks, np.ones(3))
+    assert centroid_error([gt], [pred]) == (pytest.approx(1.0), 1.0)
+    wrong = dataclasses.replace(pred, labels=np.array([1, 1, 1]))
+    error, recall = centroid_error([gt], [wrong])
+    assert error == pytest.approx(5.5) and recall == pytest.approx(2 / 3)
+
+
+def test_part_sizes_are_built_saved_and_checked(tmp_path):
+    model = small_model(fpn_channels=32, anchor_sizes=[8, 16, 32, 64, 128], box_head_size=64,
+                        mask_head_channels=16, rpn_proposals_train=50, rpn_proposals_test=20,
+                        roi_samples=32)
+    assert model.backbone.out_channels == 32
+    assert model.backbone.fpn.layer_blocks[0][0].out_channels == 32
+    assert model.rpn.anchor_generator.sizes == ((8,), (16,), (32,), (64,), (128,))
+    assert model.roi_heads.box_head.fc7.out_features == 64
+    assert model.roi_heads.mask_head[0][0].out_channels == 16
+    assert model.roi_heads.fg_bg_sampler.batch_size_per_image == 32
+    assert model.rpn._post_nms_top_n == {"training": 50, "testing": 20}
+    loaded = load_maskrcnn(save_maskrcnn(model.eval(), tmp_path / "slim.pt"))
+    assert loaded.config == model.config
+    assert all(torch.equal(a, b) for a, b in zip(loaded.state_dict().values(),
+                                                 model.state_dict().values(), strict=True))
+    with pytest.raises(ValueError, match="anchor_sizes must be 5"):
+        small_model(anchor_sizes=[16, 32])
+    with pytest.raises(ValueError, match="roi_samples"):
+        small_model(roi_samples=0)
 
 
 def test_detector_file_round_trip_fields_and_errors(tmp_path, monkeypatch):

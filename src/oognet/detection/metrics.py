@@ -62,9 +62,11 @@ def centroid_error(gts: Sequence[Instances], preds: Sequence[Instances], min_sco
     """How well the centroids the online system would flash (4.3.2) match the objects.
 
     Per ground-truth object, the highest-scoring detection of its class with score >=
-    ``min_score`` and box IoU > ``min_iou`` (and a non-empty mask); returns the mean distance
-    (px) between its mask centroid and the true one (eq. 4.3), and the fraction of objects
-    that have such a detection. NaN error when none has.
+    ``min_score`` and box IoU > ``min_iou`` (and a non-empty mask); returns the median
+    distance (px, in the pixels of the masks given) between its mask centroid and the true
+    one (eq. 4.3), and the fraction of objects that have such a detection. NaN error when
+    none has. The median, as the online system needs most centroids on their object, not a
+    mean that a few bad masks dominate.
     """
     errors, total = [], 0
     for g, p in zip(gts, preds, strict=True):
@@ -82,5 +84,5 @@ def centroid_error(gts: Sequence[Instances], preds: Sequence[Instances], min_sco
             best = np.flatnonzero(ok[k])[np.argmax(scores[ok[k]])]
             errors.append(float(np.linalg.norm(true_c[k] - pred_c[best])))
     found = [e for e in errors if math.isfinite(e)]  # NaN: the detection's mask is empty
-    return (float(np.mean(found)) if found else float("nan"),
+    return (float(np.median(found)) if found else float("nan"),
             len(found) / total if total else float("nan"))

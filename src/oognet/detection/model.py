@@ -13,6 +13,11 @@ R-CNN on a ResNet FPN backbone, RGB only:
   from the COCO file and start fresh.
 * ``resnet18``: the same with a ResNet-18 FPN (``resnet_fpn_backbone``), for CPU runs.
 
+The sizes of the parts are arguments whose defaults are torchvision's (so the ``resnet50``
+layout stays that of the COCO file): FPN channels, anchor sizes, box-head width, mask-head
+channels, RPN proposals kept and RoIs sampled per image. A CPU profile narrows them, since a
+table scene has 3-5 objects of a few tens of pixels.
+
 Weights come only from local files (``weights_path``): ``weights: coco`` (a Mask R-CNN state
 dict) or ``weights: imagenet`` (a ResNet state dict for the backbone). ``pretrained=False`` is
 the explicit random start; a missing file raises, there is no fallback.
@@ -21,11 +26,16 @@ the explicit random start; a missing file raises, there is no fallback.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 from torch import Tensor, nn
 from torchvision.models.detection import MaskRCNN
+from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.backbone_utils import resnet_fpn_backbone
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
 from torchvision.ops import FrozenBatchNorm2d
+from torchvision.ops.feature_pyramid_network import FeaturePyramidNetwork, LastLevelMaxPool
 
 from oognet.model.backbone import local_weights_file
 from oognet.model.export import load_torch_file
@@ -39,6 +49,10 @@ WEIGHT_FILES = {("resnet50", "coco"): "maskrcnn_resnet50_fpn_coco-bf2d0c1e.pth",
                 ("resnet18", "imagenet"): "resnet18-f37072fd.pth"}
 # Layers whose shape depends on the number of classes: re-initialised when COCO weights load.
 CLASS_SPECIFIC = ("roi_heads.box_predictor.", "roi_heads.mask_predictor.mask_fcn_logits.")
+# torchvision's anchor sizes (px of the resized image), one per FPN level P2-P6.
+DEFAULT_ANCHOR_SIZES = (32, 64, 128, 256, 512)
+ASPECT_RATIOS = (0.5, 1.0, 2.0)
+FPN_IN_CHANNELS = {"resnet18": [64, 128, 256, 512], "resnet50": [256, 512, 1024, 2048]}
 
 
 def _weights_file(weights_path: str | os.PathLike[str] | None, backbone: str,
@@ -80,7 +94,10 @@ def maskrcnn(num_classes: int, backbone: str = "resnet50", pretrained: bool = Tr
              weights: str = "coco", weights_path: str | os.PathLike[str] | None = None,
              norm: str | None = None, trainable_layers: int | None = None,
              min_size: int = 480, max_size: int = 640, detections_per_img: int = 100,
-             class_names: list[str] | None = None) -> MaskRCNN:
+             class_names: list[str] | None = None, fpn_channels: int = 256,
+             anchor_sizes: Sequence[int] = DEFAULT_ANCHOR_SIZES, box_head_size: int = 1024,
+             mask_head_channels: int = 256, rpn_proposals_train: int = 2000,
+             rpn_proposals_test: int = 1000, roi_samples: int = 512) -> MaskRCNN:
     """Mask R-CNN for ``num_classes`` object classes (+ background), see the module docstring.
 
     Parameters
@@ -108,6 +125,19 @@ def maskrcnn(num_classes: int, backbone: str = "resnet50", pretrained: bool = Tr
         The most objects returned per image (torchvision's 100).
     class_names : list of str, optional
         Names of the labels ``1..K`` (needed by :class:`~oognet.detection.ObjectDetector`).
+    fpn_channels : int
+        Channels of every FPN level (torchvision's 256; another width starts the FPN fresh).
+    anchor_sizes : sequence of int
+        One anchor size (px of the resized image) per FPN level P2-P6, each with the aspect
+        ratios 0.5, 1, 2.
+    box_head_size : int
+        Width of the box head's two fully connected layers.
+    mask_head_channels : int
+        Channels of the mask head's four 3x3 convolutions and its up-sampling.
+    rpn_proposals_train, rpn_proposals_test : int
+        Proposals the RPN keeps per image before and after its NMS, in training and testing.
+    roi_samples : int
+        Proposals per image sampled for the box and mask losses (a quarter positive).
 
     Returns
     -------
@@ -128,6 +158,16 @@ def maskrcnn(num_classes: int, backbone: str = "resnet50", pretrained: bool = Tr
                          f"pretrained=True to load it or weights_path=None")
     if class_names is not None and len(class_names) != num_classes:
         raise ValueError(f"class_names has {len(class_names)} names for {num_classes} classes")
+    anchor_sizes = tuple(int(a) for a in anchor_sizes)
+    if len(anchor_sizes) != len(DEFAULT_ANCHOR_SIZES) or min(anchor_sizes) < 1:
+        raise ValueError(f"anchor_sizes must be {len(DEFAULT_ANCHOR_SIZES)} positive sizes, one "
+                         f"per FPN level P2-P6, got {anchor_sizes!r}")
+    sizes = {"fpn_channels": fpn_channels, "box_head_size": box_head_size,
+             "mask_head_channels": mask_head_channels, "rpn_proposals_train": rpn_proposals_train,
+             "rpn_proposals_test": rpn_proposals_test, "roi_samples": roi_samples}
+    bad = {k: v for k, v in sizes.items() if not isinstance(v, int) or v < 1}
+    if bad:
+        raise ValueError(f"sizes must be positive ints, got {bad}")
     norm = norm or ("frozen_bn" if pretrained else "bn")
     if norm not in NORM_LAYERS:
         raise ValueError(f"norm must be one of {tuple(NORM_LAYERS)}, got {norm!r}")
@@ -141,8 +181,22 @@ def maskrcnn(num_classes: int, backbone: str = "resnet50", pretrained: bool = Tr
         except RuntimeError as err:
             raise ValueError(f"{weights_path}: not a torchvision {backbone} state dict: "
                              f"{err}") from err
-    model = MaskRCNN(fpn, num_classes=num_classes + 1, min_size=min_size, max_size=max_size,
-                     box_detections_per_img=detections_per_img)
+    if fpn_channels != fpn.out_channels:
+        fpn.fpn = FeaturePyramidNetwork(FPN_IN_CHANNELS[backbone], fpn_channels,
+                                        extra_blocks=LastLevelMaxPool())
+        fpn.out_channels = fpn_channels
+    n_out = num_classes + 1
+    model = MaskRCNN(
+        fpn, num_classes=None, min_size=min_size, max_size=max_size,
+        rpn_anchor_generator=AnchorGenerator(tuple((a,) for a in anchor_sizes),
+                                             (ASPECT_RATIOS,) * len(anchor_sizes)),
+        rpn_pre_nms_top_n_train=rpn_proposals_train, rpn_post_nms_top_n_train=rpn_proposals_train,
+        rpn_pre_nms_top_n_test=rpn_proposals_test, rpn_post_nms_top_n_test=rpn_proposals_test,
+        box_head=TwoMLPHead(fpn_channels * 7 * 7, box_head_size),
+        box_predictor=FastRCNNPredictor(box_head_size, n_out),
+        box_batch_size_per_image=roi_samples, box_detections_per_img=detections_per_img,
+        mask_head=MaskRCNNHeads(fpn_channels, (mask_head_channels,) * 4, 1),
+        mask_predictor=MaskRCNNPredictor(mask_head_channels, mask_head_channels, n_out))
     if state is not None and weights == "coco":
         try:
             _load_coco(model, state)
@@ -151,5 +205,6 @@ def maskrcnn(num_classes: int, backbone: str = "resnet50", pretrained: bool = Tr
     model.config = {"num_classes": num_classes, "backbone": backbone, "norm": norm,
                     "trainable_layers": trainable_layers, "min_size": min_size,
                     "max_size": max_size, "detections_per_img": detections_per_img,
-                    "class_names": None if class_names is None else list(class_names)}
+                    "class_names": None if class_names is None else list(class_names),
+                    "anchor_sizes": list(anchor_sizes), **sizes}
     return model

@@ -58,7 +58,7 @@ class MaskRCNNModule(DetectorModule):
     ``optimizer``: see :class:`~oognet.training.module.DetectorModule` (torchvision's recipe:
     SGD with a step decay). ``mask_threshold``: mask probability above which a pixel is the
     object. ``evaluation`` holds the :func:`coco_instance_map` numbers plus
-    ``centroid_error_px`` and ``centroid_recall``.
+    ``centroid_error_px`` (median) and ``centroid_recall`` (:func:`centroid_error`).
     """
 
     def __init__(self, model: MaskRCNN, optimizer: dict[str, Any],
@@ -109,13 +109,19 @@ def build_model(cfg_model: DictConfig, class_names: list[str]) -> MaskRCNN:
                     weights_path=weights_path, norm=cfg_model.norm,
                     trainable_layers=cfg_model.trainable_layers, min_size=cfg_model.min_size,
                     max_size=cfg_model.max_size, detections_per_img=cfg_model.detections_per_img,
-                    class_names=class_names)
+                    class_names=class_names, fpn_channels=cfg_model.fpn_channels,
+                    anchor_sizes=list(cfg_model.anchor_sizes),
+                    box_head_size=cfg_model.box_head_size,
+                    mask_head_channels=cfg_model.mask_head_channels,
+                    rpn_proposals_train=cfg_model.rpn_proposals_train,
+                    rpn_proposals_test=cfg_model.rpn_proposals_test,
+                    roi_samples=cfg_model.roi_samples)
 
 
 def results_table(row: dict[str, Any], reference: DictConfig | None) -> str:
     """Markdown table of the test numbers, with the thesis' time (4.7.4) beside them."""
     lines = ["| Model | box mAP (%) | box AP50 (%) | mask mAP (%) | mask AP50 (%) "
-             "| centroid error (px) | centroid recall (%) | detection (ms) |",
+             "| median centroid error (px) | centroid recall (%) | detection (ms) |",
              "|---|---|---|---|---|---|---|---|",
              f"| {row['experiment']} (seed {row['seed']}, {row['n_test']} test images) "
              f"| {row['test_box_map']:.1f} | {row['test_box_ap50']:.1f} "
