@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from bcirun.cli import script_parser, write_outputs
 from eegnets.splits import PROTOCOLS
-from eegnets.thesis_tables.mi_references import DEFAULT_OUT, mi_references
+from eegnets.thesis_tables.mi_references import ALIGN_LABELS, DEFAULT_OUT, mi_references
 
 
 def main() -> None:
@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("--variant", nargs="*", default=[], help="NAME=KEY=VALUE[,KEY=VALUE]: a "
                     "CSP + CNN row with these overrides, e.g. EA=model.align=euclidean")
     ap.add_argument("--align-references", nargs="*", default=[],
-                    choices=["euclidean", "riemann"], help="also run CSP + LDA and the "
+                    choices=list(ALIGN_LABELS), help="also run CSP + LDA and the "
                     "tangent space on epochs aligned per session by these model.align methods")
     ap.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides")
     args = ap.parse_args()

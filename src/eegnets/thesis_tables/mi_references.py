@@ -78,6 +78,16 @@ def parse_variants(items: Sequence[str]) -> dict[str, list[str]]:
     return out
 
 
+def paired_difference(d: np.ndarray) -> dict:
+    """Per-subject CA differences ``d`` (pp) summarised: mean, std, wins, losses, the
+    two-sided Wilcoxon signed-rank p (1 where every difference is 0) and the differences in
+    subject order (``per_subject``)."""
+    p = wilcoxon(d).pvalue if np.count_nonzero(d) else 1.0
+    return {"ca_diff_pp": float(d.mean()), "ca_diff_std": float(d.std()),
+            "wins": int((d > 0).sum()), "losses": int((d < 0).sum()), "wilcoxon_p": float(p),
+            "per_subject": " ".join(f"{v:+.1f}" for v in d)}
+
+
 def differences(results: Sequence[dict], ours: str, references: Sequence[str]) -> list[dict]:
     """Per reference, and against the best reference (highest mean CA over subjects, named
     in ``best``): CA and kappa of ``ours`` minus the reference's over subject means, with
@@ -88,14 +98,14 @@ def differences(results: Sequence[dict], ours: str, references: Sequence[str]) -
     out = []
     for j, ref in [*enumerate(references, start=1), (best, BEST)]:
         d = ca[:, 0] - ca[:, j]
-        p = wilcoxon(d).pvalue if np.count_nonzero(d) else 1.0
+        summary = paired_difference(d)
         out.append({"ours": ours, "reference": ref, "best": names[best] if ref == BEST else "",
-                    "ca_diff_pp": float(d.mean()), "ca_diff_std": float(d.std()),
+                    **{k: summary[k] for k in ("ca_diff_pp", "ca_diff_std")},
                     "ca_diff_min": float(d.min()), "ca_diff_max": float(d.max()),
-                    "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
-                    "n_subjects": len(d), "wilcoxon_p": float(p),
+                    **{k: summary[k] for k in ("wins", "losses")}, "n_subjects": len(d),
+                    "wilcoxon_p": summary["wilcoxon_p"],
                     "kappa_diff": float((kappa[:, 0] - kappa[:, j]).mean()),
-                    "per_subject": " ".join(f"{v:+.1f}" for v in d)})
+                    "per_subject": summary["per_subject"]})
     return out
 
 
@@ -105,11 +115,7 @@ def variant_differences(results: Sequence[dict], plain: str, variants: Sequence[
     out = []
     for v in variants:
         ca = subject_means(results, "MI", [v, plain], "ca")
-        d = ca[:, 0] - ca[:, 1]
-        p = wilcoxon(d).pvalue if np.count_nonzero(d) else 1.0
-        out.append({"variant": v, "ca_diff_pp": float(d.mean()), "ca_diff_std": float(d.std()),
-                    "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
-                    "wilcoxon_p": float(p), "per_subject": " ".join(f"{x:+.1f}" for x in d)})
+        out.append({"variant": v, **paired_difference(ca[:, 0] - ca[:, 1])})
     return out
 
 
