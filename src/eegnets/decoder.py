@@ -70,7 +70,8 @@ class EEGDecoder(L.LightningModule):
         self.net = EEGCNN(n_chans=n_components, n_outputs=len(self.class_names),
                           n_times=n_times, **(net or {}))
         self._optimizer = optimizer
-        self._test_outputs: list[tuple[int, int]] = []  # (decision, true class) per trial
+        # (decision, true class, last class' probability) per test trial
+        self._test_outputs: list[tuple[int, int, float]] = []
         self.test_confusion_: np.ndarray | None = None
         self.test_true_: np.ndarray | None = None  # test classes, dataset order
         self.test_target_prob_: np.ndarray | None = None  # the last class' probability
@@ -138,7 +139,7 @@ class EEGDecoder(L.LightningModule):
     def test_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
         x, y = batch
         probs = F.softmax(self(x), -1)
-        pred = self.decide(probs)  # (decision, true class, last class' probability) per trial
+        pred = self.decide(probs)
         self._test_outputs.extend(zip(pred.tolist(), y.tolist(), probs[:, -1].tolist(),
                                       strict=True))
 
