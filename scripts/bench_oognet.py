@@ -16,7 +16,10 @@ process for its own peak memory). The thesis reports 0.1 s per frame for OOGNet 
 4.7.4, Table 4.4) on its GPU. ``--profile`` first splits one OOGNet ResNet-101 call (eager
 and fast path, every frame size) into its parts with ``torch.profiler`` and writes
 ``oognet_profile.md``; ``--steps`` times OOGNet ResNet-101 with each change of the fast
-path added in turn (``oognet_fast_path_steps.md``). Prints a Markdown table, then one line
+path added in turn (``oognet_fast_path_steps.md``); ``--cost`` counts each model's FLOPs and
+memory traffic per frame and the roofline bound they set on an H100 and on the thesis' GTX
+1080 Ti (:mod:`bcirun.cost`, an estimate for when no GPU is lent; ``oognet_cost.md`` and
+``cost_<model>_<frame>: <GFLOP> GFLOP <GB> GB`` lines). Prints a Markdown table, then one line
 per timed frame size and model, ``oognet_r101_224: <ms> ms``, ``frcnn_r50_fpn_224: <ms> ms``
 and ``ratio_224: <x>`` (OOGNet's median over Faster R-CNN's; with ``--eager``,
 ``oognet_r101_eager_224`` and ``ratio_eager_224`` before them), and writes
@@ -32,12 +35,14 @@ from pathlib import Path
 import torch
 
 from bcirun.cli import RunOutputs, script_parser, write_outputs
+from bcirun.tables import markdown_table
 from oognet.evaluation.latency import (
     MODELS,
     BenchSettings,
     bench,
     bench_fast_path_steps,
     build,
+    cost_rows,
     frame_name,
     markdown,
     profile_inference,
@@ -88,6 +93,9 @@ def main() -> None:
     ap.add_argument("--steps", action="store_true",
                     help="time OOGNet ResNet-101 with each fast-path change added in turn "
                          "(oognet_fast_path_steps.md)")
+    ap.add_argument("--cost", action="store_true",
+                    help="count FLOPs and memory traffic per frame, with the GPU roofline "
+                         "bounds (oognet_cost.md)")
     ap.add_argument("--quick", action="store_true",
                     help="smoke run: 3 timed calls, 1 warm-up, batch 1 (overrides the three)")
     args = ap.parse_args()
@@ -106,12 +114,21 @@ def main() -> None:
         steps = [row for size in args.sizes for row in bench_fast_path_steps(settings, size)]
         texts["oognet_fast_path_steps.md"] = steps_markdown(steps)
         print(texts["oognet_fast_path_steps.md"])
+    cost_lines = []
+    if args.cost:
+        torch.set_num_threads(settings.threads)
+        costs = cost_rows(args.models, settings.detections, args.sizes)
+        texts["oognet_cost.md"] = markdown_table(list(costs[0]), [list(r.values())
+                                                                  for r in costs]) + "\n"
+        print(texts["oognet_cost.md"])
+        cost_lines = [f"cost_{r['model']}_{r['frame']}: {r['gflop']} GFLOP {r['gb_moved']} GB"
+                      for r in costs]
     rows = bench(args.models, settings, args.sizes, train=not args.no_train)
     texts["bench_oognet.md"] = table = markdown(rows)
     write_outputs(args.out, RunOutputs(
         {"bench_oognet.csv": rows}, texts, table.rstrip("\n"),
         {"settings": asdict(settings), "torch": torch.__version__, "rows": rows}), args)
-    print("\n".join(summary_lines(rows)))
+    print("\n".join([*cost_lines, *summary_lines(rows)]))
 
 
 if __name__ == "__main__":

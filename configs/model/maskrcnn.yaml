@@ -7,6 +7,8 @@ backbone: resnet50     # resnet50: torchvision's maskrcnn_resnet50_fpn layout | 
 pretrained: true       # false = explicit random start (weights_path is then ignored)
 weights: coco          # coco: Mask R-CNN state dict (class layers start fresh) | imagenet: ResNet
 weights_path: ${paths.data_dir}/weights/maskrcnn_resnet50_fpn_coco-bf2d0c1e.pth
+init_from: null        # a maskrcnn.pt of this project to start from (fine-tuning on new frames;
+                       # its class names and part sizes must be these; needs pretrained: false)
 norm: null             # null: frozen_bn with pretrained weights, bn for a random start
 trainable_layers: null # ResNet stages trained (0-5); null: 3 with pretrained weights, else 5
 min_size: 480          # torchvision's resize; 480 / 640 keeps the Kinect's frames as they are

@@ -36,7 +36,12 @@ from oognet.detection.instances import Instances, ground_truth_instances
 from oognet.detection.metrics import centroid_error, coco_instance_map
 from oognet.detection.model import CLASS_SPECIFIC
 from oognet.metrics.mapg import GroundTruth, Predictions, coco_detection_map
-from oognet.training.maskrcnn import MaskRCNNModule, run_maskrcnn_experiment, split_batch
+from oognet.training.maskrcnn import (
+    MaskRCNNModule,
+    build_model,
+    run_maskrcnn_experiment,
+    split_batch,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 H, W = 64, 80
@@ -143,6 +148,57 @@ def test_missing_or_wrong_weights_fail_clearly(tmp_path, toy_root):
     with pytest.raises(FileNotFoundError, match=r"model\.weights_path=.*none\.pth.*"
                                                 r"model\.pretrained=false"):
         run_maskrcnn_experiment(cfg, tmp_path / "run")
+
+
+def cpu_model_config(tmp_path: Path, *overrides: str):
+    """The ``model`` node of ``experiment=maskrcnn_cpu`` at the toy images' size."""
+    return compose_run_config(["experiment=maskrcnn_cpu", "model.min_size=64",
+                               "model.max_size=96", *overrides], tmp_path).model
+
+
+def test_init_from_starts_from_a_saved_model_and_names_what_differs(tmp_path):
+    torch.manual_seed(0)
+    trained = build_model(cpu_model_config(tmp_path), NAMES)
+    path = save_maskrcnn(trained.eval(), tmp_path / "maskrcnn.pt")
+    torch.manual_seed(1)  # a fresh build would start elsewhere
+    started = build_model(cpu_model_config(tmp_path, f"model.init_from={path}"), NAMES)
+    saved, got = trained.state_dict(), started.state_dict()
+    assert set(saved) == set(got) and all(torch.equal(saved[k], got[k]) for k in saved)
+    torch.manual_seed(1)
+    fresh = build_model(cpu_model_config(tmp_path), NAMES).state_dict()
+    assert not all(torch.equal(saved[k], fresh[k]) for k in saved)
+
+    with pytest.raises(FileNotFoundError, match=r"model\.init_from=.*missing\.pt"):
+        build_model(cpu_model_config(tmp_path, f"model.init_from={tmp_path / 'missing.pt'}"),
+                    NAMES)
+    with pytest.raises(ValueError, match="trained on the classes"):
+        build_model(cpu_model_config(tmp_path, f"model.init_from={path}"), NAMES[::-1])
+    with pytest.raises(ValueError, match=r"model\.fpn_channels \(file 128, config 64\)"):
+        build_model(cpu_model_config(tmp_path, f"model.init_from={path}",
+                                     "model.fpn_channels=64"), NAMES)
+    with pytest.raises(ValueError, match="model.pretrained=false"):
+        build_model(cpu_model_config(tmp_path, f"model.init_from={path}",
+                                     "model.pretrained=true"), NAMES)
+
+
+def test_arm_view_profile_fine_tunes_the_cpu_model_and_reports_where_it_started(toy_root,
+                                                                                 tmp_path):
+    cfg = compose_run_config(["experiment=maskrcnn_cpu_arm_view"], tmp_path)
+    assert str(cfg.model.init_from).endswith("outputs/maskrcnn_cpu/run/maskrcnn.pt")
+    assert str(cfg.data.root).endswith("grasp_arm_view") and not cfg.model.pretrained
+    torch.manual_seed(0)
+    start = save_maskrcnn(build_model(cpu_model_config(tmp_path), NAMES).eval(),
+                          tmp_path / "start.pt")
+    cfg = compose_run_config(["experiment=maskrcnn_cpu_arm_view", f"data.root={toy_root}",
+                              f"model.init_from={start}", "data.max_train_images=2",
+                              "data.val_fraction=0.25", "model.epochs=1", "model.min_size=64",
+                              "model.max_size=96", "num_threads=1"], tmp_path)
+    result = run_maskrcnn_experiment(cfg, tmp_path / "run")
+    row = result.row
+    assert "| the starting model (model.init_from), same test images |" in result.table
+    for key in ("box_map", "box_ap50", "mask_map", "mask_ap50", "centroid_recall"):
+        assert 0.0 <= row[f"start_{key}"] <= 100.0 and 0.0 <= row[f"test_{key}"] <= 100.0
+    assert "start_centroid_error_px" in row and row["n_test"] == 2
 
 
 def test_one_training_step_lowers_the_loss_on_a_fixed_batch(toy_root, one_step):

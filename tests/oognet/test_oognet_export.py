@@ -33,6 +33,7 @@ from oognet.model.export import (
     detector_inputs,
     read_checkpoint,
 )
+from oognet.model.inference import BATCH_NORMS
 
 H, W = 60, 80
 NAMES = ["mug", "duck"]
@@ -117,9 +118,14 @@ def test_ablations_export_too(model, tmp_path, ablation):
         torch.testing.assert_close(b[key], a[key], atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("kind", ["checkpoint", "program"])
-def test_loader_returns_the_documented_fields_equal_to_the_eager_model(kind, model, files):
-    detector = load_grasp_detector(files[kind])
+@pytest.mark.parametrize(("kind", "fast", "atol"), [
+    ("checkpoint", True, 1e-3),    # the fast inference copy: float rounding differs
+    ("checkpoint", False, 1e-4), ("program", True, 1e-4)])
+def test_loader_returns_the_documented_fields_equal_to_the_eager_model(kind, fast, atol,
+                                                                       model, files):
+    detector = load_grasp_detector(files[kind], fast=fast)
+    if kind == "checkpoint":  # the fast copy has its batch norms folded away
+        assert fast != any(isinstance(m, BATCH_NORMS) for m in detector.predict.modules())
     assert isinstance(detector, GraspDetector) and detector.class_names == NAMES
     rgb, depth = frame(0)
     objects = detector(rgb, depth)
@@ -132,8 +138,8 @@ def test_loader_returns_the_documented_fields_equal_to_the_eager_model(kind, mod
         assert obj.class_name == NAMES[obj.label - 1] and obj.label == int(label)
         assert isinstance(obj.score, float) and obj.score == pytest.approx(float(score), abs=1e-5)
         assert len(obj.box) == 4 and len(obj.grasp) == 5
-        np.testing.assert_allclose(obj.box, box.numpy(), atol=1e-4)
-        np.testing.assert_allclose(obj.grasp, grasp.numpy(), atol=1e-4)
+        np.testing.assert_allclose(obj.box, box.numpy(), atol=atol)
+        np.testing.assert_allclose(obj.grasp, grasp.numpy(), atol=atol)
         x1, y1, x2, y2 = obj.box
         assert 0 <= x1 <= x2 <= W and 0 <= y1 <= y2 <= H  # input pixels, not network pixels
         assert -math.pi / 2 <= obj.grasp[4] < math.pi / 2

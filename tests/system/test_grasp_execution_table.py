@@ -72,3 +72,22 @@ def test_one_trial_table_counts_the_trial(tmp_path):
     assert "simulator-truth" in row["row"]
     assert len(out.tables["table_4_5_thesis.csv"]) == 14
     assert "97.8%" in out.texts["table_4_5.md"]  # the thesis' total beside ours
+
+
+def test_workers_give_the_same_table_and_perception_picks_the_rows(tmp_path):
+    argv = ("--trials", "2", "--draw", "1", "--classes", "cube", "--layouts", "single")
+    here = table_4_5(parse(*argv))
+    spread = table_4_5(parse(*argv, "--workers", "2"))
+    strip = [{k: v for k, v in r.items() if k != "mean_trial_s"}
+             for r in here.tables["table_4_5.csv"]]
+    assert strip == [{k: v for k, v in r.items() if k != "mean_trial_s"}
+                     for r in spread.tables["table_4_5.csv"]]
+    specs, skipped = row_specs(parse("--detector", str(tmp_path / "maskrcnn.pt"),
+                                     "--perception", "detector"))
+    assert [s.name for s in specs] == ["ground-truth rectangle / Mask R-CNN"]
+    specs, skipped = row_specs(parse("--perception", "detector"))
+    assert specs == [] and any("--detector" in s for s in skipped)
+    specs, _ = row_specs(parse("--oognet", str(tmp_path / "oognet.pt"), "--predictors", "oognet"))
+    assert [s.name for s in specs] == ["OOGNet / simulator-truth"]
+    with pytest.raises(ValueError, match="--workers"):
+        table_4_5(parse(*argv, "--workers", "0"))

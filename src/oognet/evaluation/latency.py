@@ -30,12 +30,14 @@ import resource
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import torch
 from torch import Tensor, nn
 from torchvision.models.detection import fasterrcnn_resnet50_fpn
 
+from bcirun.cost import DEVICES, measure_cost
 from bcirun.tables import markdown_table
 from bcirun.timing import time_calls, time_side_by_side
 from oognet.model import OOGNet, oognet
@@ -303,6 +305,39 @@ def bench(models: Sequence[str], settings: BenchSettings,
         return rows
     with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
         rows += pool.starmap(bench_train_step, [(name, settings) for name in train_names])
+    return rows
+
+
+def cost_rows(models: Sequence[str], detections: int,
+              sizes: Sequence[tuple[int, int]] = ((SIZE, SIZE),)) -> list[dict[str, Any]]:
+    """FLOPs and memory traffic of one float32 frame through each model as it is timed
+    (:func:`inference_model`), and the roofline bound on each of :data:`bcirun.cost.DEVICES`
+    (:mod:`bcirun.cost`: an estimate, not a measurement; traffic halved on a bf16 device).
+
+    Returns
+    -------
+    list of dict
+        One row per model and frame: ``gflop``, ``gb_moved``, ``operators`` and, per device,
+        ``<device> bound (ms)`` and ``<device> fps at most``, then ``eager host (ms)``, the
+        host overhead of launching every operator (:meth:`bcirun.cost.Cost.host_ms`).
+    """
+    rows = []
+    for size in sizes:
+        rgb, depth = frame(0, size)
+        for name in models:
+            model = inference_model(name, detections, size)
+            inputs = ([rgb], [depth]) if isinstance(model, OOGNet) else ([rgb.float() / 255],)
+            cost = measure_cost(partial(model, *inputs))
+            row: dict[str, Any] = {"model": name, "frame": frame_name(size),
+                                   "gflop": round(cost.flops / 1e9, 1),
+                                   "gb_moved": round(cost.bytes_moved / 1e9, 2),
+                                   "operators": cost.operators}
+            for d in DEVICES:
+                ms = cost.bound_ms(d, 0.5 if d.precision in ("bf16", "fp16") else 1.0)
+                row[f"{d.name} {d.precision} bound (ms)"] = round(ms, 3)
+                row[f"{d.name} {d.precision} fps at most"] = round(1e3 / ms)
+            row["eager host (ms)"] = round(cost.host_ms(), 1)
+            rows.append(row)
     return rows
 
 

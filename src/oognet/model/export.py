@@ -40,6 +40,7 @@ from torch import Tensor, nn
 
 from bcirun.files import atomic_write
 from oognet.data.dataset import depth_to_3channel
+from oognet.model.inference import optimise_for_inference
 from oognet.model.model import OOGNet, merge_rgbd, oognet
 
 CHECKPOINT_FORMAT = "oognet-checkpoint/2"
@@ -292,7 +293,7 @@ def _program_metadata(path: Path) -> dict[str, Any] | None:
 
 
 def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device = "cpu",
-                        min_score: float = 0.0) -> GraspDetector:
+                        min_score: float = 0.0, fast: bool = True) -> GraspDetector:
     """A :class:`GraspDetector` from an exported program (:func:`export_oognet`) or a
     checkpoint (:func:`save_oognet`), on ``device``. Anything else raises ``ValueError``
     naming the file; a missing file ``FileNotFoundError``.
@@ -305,6 +306,10 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
         Where the model runs.
     min_score : float
         Detections scoring below it are dropped.
+    fast : bool
+        For a checkpoint: run its fast inference copy
+        (:func:`oognet.model.inference.optimise_for_inference`; the same detections and
+        grasps up to float rounding). An exported program runs as it was exported.
 
     Returns
     -------
@@ -325,4 +330,7 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
     payload = read_checkpoint(path)
     meta = {k: v for k, v in payload.items() if k not in ("state_dict", "format")}
     meta.setdefault("class_names", payload["config"].get("class_names"))  # format /1
-    return GraspDetector(_model_from(payload).to(device), meta, device, min_score)
+    model = _model_from(payload)
+    if fast:
+        model = optimise_for_inference(model)
+    return GraspDetector(model.to(device), meta, device, min_score)

@@ -23,7 +23,7 @@ from torchvision.models.detection import MaskRCNN
 
 from bcirun.timing import time_calls
 from oognet.data.datamodule import GraspTrainingData
-from oognet.detection.checkpoint import save_maskrcnn
+from oognet.detection.checkpoint import load_maskrcnn, save_maskrcnn
 from oognet.detection.instances import (
     MASK_THRESHOLD,
     Instances,
@@ -43,6 +43,9 @@ from oognet.training.runner import (
     run_detector,
 )
 
+# the factory arguments that shape the weights: a checkpoint of model.init_from must agree
+WEIGHT_SHAPING = ("num_classes", "backbone", "norm", "fpn_channels", "anchor_sizes",
+                  "box_head_size", "mask_head_channels")
 TIMED_IMAGES = 11  # test images of the detection time: one warm-up call, then one call each
 
 
@@ -99,12 +102,20 @@ def build_model(cfg_model: DictConfig, class_names: list[str]) -> MaskRCNN:
     Returns
     -------
     MaskRCNN
+        Random or pretrained weights, or, with ``model.init_from`` (a ``maskrcnn.pt`` of
+        this project, e.g. to fine-tune on new frames), that file's weights: its class
+        names and its parts' sizes must be the config's (``ValueError`` naming the field
+        otherwise), and ``model.pretrained`` must be false.
     """
+    init_from = cfg_model.get("init_from")
+    if init_from and cfg_model.pretrained:
+        raise ValueError(f"model.init_from={init_from} and model.pretrained=true both give the "
+                         f"starting weights; pass model.pretrained=false with model.init_from")
     name = WEIGHT_FILES.get((cfg_model.backbone, cfg_model.weights), "the weights file")
     weights_path = pretrained_weights_path(cfg_model, (
         f"Save torchvision's {cfg_model.weights} state dict ({name}) there on a machine with "
         f"internet access"))
-    return maskrcnn(len(class_names), backbone=cfg_model.backbone,
+    model = maskrcnn(len(class_names), backbone=cfg_model.backbone,
                     pretrained=bool(cfg_model.pretrained), weights=cfg_model.weights,
                     weights_path=weights_path, norm=cfg_model.norm,
                     trainable_layers=cfg_model.trainable_layers, min_size=cfg_model.min_size,
@@ -116,18 +127,47 @@ def build_model(cfg_model: DictConfig, class_names: list[str]) -> MaskRCNN:
                     rpn_proposals_train=cfg_model.rpn_proposals_train,
                     rpn_proposals_test=cfg_model.rpn_proposals_test,
                     roi_samples=cfg_model.roi_samples)
+    if init_from:
+        load_starting_weights(model, Path(str(init_from)), class_names)
+    return model
+
+
+def load_starting_weights(model: MaskRCNN, path: Path, class_names: list[str]) -> None:
+    """Copy the weights of the :func:`~oognet.detection.save_maskrcnn` file ``path`` into
+    ``model`` (``model.init_from``); errors name the field and what differs."""
+    if not path.is_file():
+        raise FileNotFoundError(f"model.init_from={path} does not exist: give a maskrcnn.pt "
+                                f"written by train.py experiment=maskrcnn* (e.g. "
+                                f"outputs/maskrcnn_cpu/run/maskrcnn.pt)")
+    saved = load_maskrcnn(path)
+    if list(saved.config["class_names"]) != list(class_names):
+        raise ValueError(f"model.init_from={path} was trained on the classes "
+                         f"{saved.config['class_names']}, the dataset has {class_names}")
+    differ = {k: (saved.config.get(k), model.config.get(k)) for k in WEIGHT_SHAPING
+              if saved.config.get(k) != model.config.get(k)}
+    if differ:
+        what = ", ".join(f"model.{k} (file {a}, config {b})" for k, (a, b) in differ.items())
+        raise ValueError(f"model.init_from={path} differs from the config in {what}")
+    model.load_state_dict(saved.state_dict())
 
 
 def results_table(row: dict[str, Any], reference: DictConfig | None) -> str:
-    """Markdown table of the test numbers, with the thesis' time (4.7.4) beside them."""
+    """Markdown table of the test numbers, with the thesis' time (4.7.4) beside them and,
+    for a run that started from a trained model, that model's numbers on the same images."""
+    def scores(prefix: str) -> str:
+        return (f"| {row[prefix + 'box_map']:.1f} | {row[prefix + 'box_ap50']:.1f} "
+                f"| {row[prefix + 'mask_map']:.1f} | {row[prefix + 'mask_ap50']:.1f} "
+                f"| {row[prefix + 'centroid_error_px']:.1f} "
+                f"| {row[prefix + 'centroid_recall']:.1f} ")
+
     lines = ["| Model | box mAP (%) | box AP50 (%) | mask mAP (%) | mask AP50 (%) "
              "| median centroid error (px) | centroid recall (%) | detection (ms) |",
-             "|---|---|---|---|---|---|---|---|",
-             f"| {row['experiment']} (seed {row['seed']}, {row['n_test']} test images) "
-             f"| {row['test_box_map']:.1f} | {row['test_box_ap50']:.1f} "
-             f"| {row['test_mask_map']:.1f} | {row['test_mask_ap50']:.1f} "
-             f"| {row['test_centroid_error_px']:.1f} | {row['test_centroid_recall']:.1f} "
-             f"| {row['detection_ms']:.0f} |"]
+             "|---|---|---|---|---|---|---|---|"]
+    if "start_box_map" in row:
+        lines.append(f"| the starting model (model.init_from), same test images "
+                     f"{scores('start_')}| – |")
+    lines.append(f"| {row['experiment']} (seed {row['seed']}, {row['n_test']} test images) "
+                 f"{scores('test_')}| {row['detection_ms']:.0f} |")
     if reference is not None:
         lines.append(f"| Thesis: {reference.source} | – | – | – | – | – | – "
                      f"| {1000 * reference.detection_s:.0f} |")
@@ -145,6 +185,9 @@ class MaskRCNNTask(DetectorTask):
 
     def stages(self, cfg: DictConfig) -> list[Stage]:
         return [Stage("maskrcnn", int(cfg.model.epochs), monitor="val_mask_map")]
+
+    def starts_trained(self, cfg: DictConfig) -> bool:
+        return bool(cfg.model.get("init_from"))
 
     def module(self, cfg: DictConfig, model: MaskRCNN, stage: Stage,
                run_config: dict[str, Any]) -> MaskRCNNModule:

@@ -83,6 +83,11 @@ class DetectorTask:
         score (NaN without a checkpoint)."""
         raise NotImplementedError
 
+    def starts_trained(self, cfg: DictConfig) -> bool:
+        """Whether the model starts from a trained checkpoint of this project (then its test
+        scores before training go into the row as ``start_*``); false by default."""
+        return False
+
     def measure(self, cfg: DictConfig, model: nn.Module,
                 data: GraspTrainingData) -> dict[str, Any]:
         """Measurements of the trained model for the row (none by default)."""
@@ -156,6 +161,20 @@ def fit_stage(cfg: DictConfig, module: DetectorModule, stage: Stage, data: Grasp
     return trainer, ckpt
 
 
+def test_before_training(cfg: DictConfig, task: DetectorTask, model: nn.Module,
+                         data: GraspTrainingData, run_config: dict[str, Any],
+                         output_dir: Path) -> dict[str, Any]:
+    """The test scores of ``model`` as it starts, for a run that fine-tunes a trained one:
+    the task's ``test_*`` scores renamed ``start_*``, on the same test split."""
+    module = task.module(cfg, model, task.stages(cfg)[0], run_config)
+    tester = instantiate(cfg.trainer, logger=False, enable_checkpointing=False,
+                         default_root_dir=str(output_dir))
+    tester.test(module, datamodule=data, verbose=False)
+    scores = task.scores(cfg, module.evaluation, float("nan"))
+    return {"start_" + k.removeprefix("test_"): v for k, v in scores.items()
+            if k.startswith("test_")}
+
+
 def run_detector(cfg: DictConfig, output_dir: Path, task: DetectorTask) -> DetectorResult:
     """Train ``task``'s model through its stages, keep the best epoch of the last stage, test
     it on the held-out 20 % and write the files of the module docstring.
@@ -183,6 +202,8 @@ def run_detector(cfg: DictConfig, output_dir: Path, task: DetectorTask) -> Detec
     data.setup("fit")
     assert data.train_set is not None and data.val_set is not None and data.test_set is not None
     model = task.build_model(cfg, data)
+    start_row = test_before_training(cfg, task, model, data, run_config, output_dir) \
+        if task.starts_trained(cfg) else {}
     start = time.perf_counter()
     for stage in task.stages(cfg):
         module = task.module(cfg, model, stage, run_config)
@@ -198,7 +219,8 @@ def run_detector(cfg: DictConfig, output_dir: Path, task: DetectorTask) -> Detec
     assert module.evaluation is not None
     row = {"experiment": cfg.experiment_name, "seed": int(cfg.seed),
            "n_train": len(data.train_set), "n_val": len(data.val_set),
-           "n_test": len(data.test_set), **task.scores(cfg, module.evaluation, best_val)}
+           "n_test": len(data.test_set), **start_row,
+           **task.scores(cfg, module.evaluation, best_val)}
     if not trainer.is_global_zero:  # the other DDP ranks hold the same scores, and stop here
         return DetectorResult(row=row, table="", evaluation=module.evaluation,
                               objective=row[task.objective])

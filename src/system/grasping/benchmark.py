@@ -10,7 +10,7 @@ from bcirun.cli import RunOutputs
 from bcirun.tables import markdown_table
 from system.grasping.perception import SimulatorTruth
 from system.grasping.predictors import GroundTruthRectangles
-from system.grasping.table_4_5 import run_cell
+from system.grasping.table_4_5 import outcome
 
 TRIAL_CLASS = "cube"
 TRIAL_LAYOUT = "single"
@@ -32,8 +32,9 @@ def trial_benchmark(n_trials: int, seed: int) -> tuple[RunOutputs, float]:
         ``trials.csv`` (one row a trial: seconds, success, reason) with its Markdown, and the
         median wall time in seconds.
     """
-    outcomes = run_cell(GroundTruthRectangles(), SimulatorTruth(), TRIAL_LAYOUT, TRIAL_CLASS,
-                        n_trials, seed)
+    predictor, perception = GroundTruthRectangles(), SimulatorTruth()
+    outcomes = [outcome(predictor, perception, TRIAL_LAYOUT, TRIAL_CLASS, t, seed)
+                for t in range(n_trials)]
     rows = [{"trial": t, "wall_s": round(o.wall_s, 3), "success": o.executed,
              "reason": o.reason or ""} for t, o in enumerate(outcomes)]
     median_s = float(np.median([r["wall_s"] for r in rows]))

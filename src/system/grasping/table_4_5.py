@@ -5,7 +5,9 @@ layouts, for each grasp predictor with the detector's masks and with simulator t
 Per row (predictor x perception), layout and class: ``trials`` trials (thesis: 25) on
 scenes generated as the grasp data's generator makes them
 (:func:`~system.grasping.scene.generated_scene`, key ``(class, layout, trial)``, so every
-row sees the same scenes). Reported beside all trials is the thesis' figure, ``draw`` (10)
+row sees the same scenes, and a trial's outcome does not depend on which process runs it:
+``--workers`` spreads the trials over processes with the same table). Reported beside all
+trials is the thesis' figure, ``draw`` (10)
 of them drawn at random (the same draw for every row, from ``default_rng((seed, draw,
 class, layout))``).
 
@@ -22,11 +24,14 @@ ours as it stands, and the totals are compared.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +49,10 @@ from system.grasping.strip import write_frame_strip
 from system.grasping.trial import FAILURE_REASONS, TrialResult, run_trial
 
 THESIS_TRIALS, THESIS_DRAWN = 25, 10
+DETECTOR = "detector"
+PERCEPTIONS = (DETECTOR, SimulatorTruth.name)  # the choices of --perception
+PREDICTORS = {"ground-truth": GroundTruthRectangles.name, "oognet": OOGNetPredictor.name,
+              "frcnn-grconvnet": FasterRCNNGRConvNet.name}  # the choices of --predictors
 #: Table 4.5 of the thesis, out of 10: prediction single, multiple; execution single, multiple.
 THESIS_TABLE_4_5: dict[str, tuple[int, int, int, int]] = {
     "Banana": (10, 10, 10, 10), "Headphone": (10, 10, 9, 9), "Can": (10, 10, 10, 10),
@@ -83,15 +92,17 @@ def row_specs(args: argparse.Namespace) -> tuple[list[RowSpec], list[str]]:
     """The rows whose checkpoints were given, and a reason for each row left out."""
     rows, skipped = [], []
     detector = args.detector
+    wanted = args.perception or list(PERCEPTIONS)
 
     def perceptions() -> list[tuple[str, Callable[[], Perception]]]:
         out: list[tuple[str, Callable[[], Perception]]] = []
-        if detector is not None:
-            out.append(("Mask R-CNN", lambda: DetectorPerception.from_path(detector)))
-        out.append((SimulatorTruth.name, SimulatorTruth))
+        if detector is not None and DETECTOR in wanted:
+            out.append((DetectorPerception.name, lambda: DetectorPerception.from_path(detector)))
+        if SimulatorTruth.name in wanted:
+            out.append((SimulatorTruth.name, SimulatorTruth))
         return out
 
-    if detector is None:
+    if detector is None and DETECTOR in wanted:
         skipped.append("every Mask R-CNN row: no --detector checkpoint given")
     predictors: list[tuple[str, Callable[[], GraspPredictor] | None, str]] = [
         (GroundTruthRectangles.name, GroundTruthRectangles, ""),
@@ -103,7 +114,11 @@ def row_specs(args: argparse.Namespace) -> tuple[list[RowSpec], list[str]]:
          if args.frcnn and args.grconvnet else None,
          "needs both --frcnn and --grconvnet checkpoints"),
     ]
+    chosen = [PREDICTORS[k] for k in args.predictors] if args.predictors else list(
+        PREDICTORS.values())
     for pname, make_predictor, why in predictors:
+        if pname not in chosen:
+            continue
         if make_predictor is None:
             skipped.append(f"{pname} rows: {why}")
             continue
@@ -120,26 +135,61 @@ def drawn(seed: int, n_trials: int, n_draw: int, class_index: int, layout_index:
     return np.sort(rng.choice(n_trials, size=min(n_draw, n_trials), replace=False))
 
 
-def run_cell(predictor: GraspPredictor, perception: Perception, layout: str,
-             class_name: str, trials: int, seed: int, record: int | None = None
-             ) -> list[Outcome] | TrialResult:
-    """The trials of one (layout, class) cell; with ``record`` set, only trial ``record``
-    again with the observer's views, returned whole (for a frame strip)."""
+def run_one(predictor: GraspPredictor, perception: Perception, layout: str, class_name: str,
+            trial: int, seed: int, record_views: bool = False) -> TrialResult:
+    """Trial ``trial`` of the (layout, class) cell on its generated scene; with
+    ``record_views`` the observer's views are kept (for a frame strip)."""
     key = (CLASS_NAMES.index(class_name), LAYOUTS.index(layout))
-    out: list[Outcome] = []
-    for t in range(trials) if record is None else [record]:
-        start = time.perf_counter()
-        scene = generated_scene(layout, class_name, seed, (*key, t))
-        try:
-            r = run_trial(scene, perception, predictor, record_views=record is not None,
-                          rng=np.random.default_rng((seed, *key, t)))
-        finally:
-            scene.close()
-        if record is not None:
-            return r
-        out.append(Outcome(bool(r.prediction_correct), r.success, r.reason,
-                           time.perf_counter() - start))
-    return out
+    scene = generated_scene(layout, class_name, seed, (*key, trial))
+    try:
+        return run_trial(scene, perception, predictor, record_views=record_views,
+                         rng=np.random.default_rng((seed, *key, trial)))
+    finally:
+        scene.close()
+
+
+def outcome(predictor: GraspPredictor, perception: Perception, layout: str, class_name: str,
+            trial: int, seed: int) -> Outcome:
+    """What the table keeps of :func:`run_one`."""
+    start = time.perf_counter()
+    r = run_one(predictor, perception, layout, class_name, trial, seed)
+    return Outcome(bool(r.prediction_correct), r.success, r.reason,
+                   time.perf_counter() - start)
+
+
+Task = tuple[int, str, str, int]  # row index, layout, class, trial
+_worker: dict[str, Any] = {}
+
+
+def _init_worker(args: argparse.Namespace) -> None:
+    """A trial process: one torch thread, the rows' specs; models load on first use."""
+    import torch  # loaded by the detector and the networks anyway
+
+    torch.set_num_threads(1)
+    _worker.update(args=args, specs=row_specs(args)[0], built={})
+
+
+def _worker_outcome(task: Task) -> Outcome:
+    i, layout, cname, t = task
+    built = _worker["built"]
+    if i not in built:
+        built[i] = _worker["specs"][i].build()
+    return outcome(*built[i], layout, cname, t, _worker["args"].seed)
+
+
+def outcomes(tasks: list[Task], args: argparse.Namespace) -> Iterator[Outcome]:
+    """The tasks' outcomes in order, run here (``args.workers`` 1) or by that many
+    processes (forked, so nothing is imported again)."""
+    if args.workers == 1:
+        _init_worker(args)
+        yield from map(_worker_outcome, tasks)
+        return
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
+    with ctx.Pool(args.workers, initializer=_init_worker, initargs=(args,)) as pool:
+        yield from pool.imap(_worker_outcome, tasks)
+        pool.close()
+        pool.join()
 
 
 def _frac(outcomes: list[Outcome], attr: str, pick: np.ndarray | None = None) -> str:
@@ -160,42 +210,44 @@ def table_4_5(args: argparse.Namespace) -> RunOutputs:
         print(f"skipped: {reason}")
     classes = args.classes or list(CLASS_NAMES)
     layouts = args.layouts or list(LAYOUTS)
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     csv_rows, texts, blocks, reason_rows = [], {}, [], []
     start = time.perf_counter()
-    for spec in specs:
-        predictor, perception = spec.build()
-        cells: dict[tuple[str, str], list[Outcome]] = {}
-        for layout in layouts:
-            for cname in classes:
-                outcomes = run_cell(predictor, perception, layout, cname, args.trials,
-                                    args.seed)
-                assert isinstance(outcomes, list)
-                cells[(layout, cname)] = outcomes
-                pick = drawn(args.seed, args.trials, args.draw, CLASS_NAMES.index(cname),
-                             LAYOUTS.index(layout))
-                reasons = Counter(o.reason for o in outcomes if o.reason)
-                csv_rows.append({
-                    "row": spec.name, "layout": layout, "class": cname,
-                    "trials": len(outcomes),
-                    "prediction_success": sum(o.predicted for o in outcomes),
-                    f"prediction_success_{len(pick)}_drawn": sum(outcomes[i].predicted
-                                                                  for i in pick),
-                    "execution_success": sum(o.executed for o in outcomes),
-                    f"execution_success_{len(pick)}_drawn": sum(outcomes[i].executed
-                                                                 for i in pick),
-                    **{f"failed: {r}": reasons.get(r, 0) for r in FAILURE_REASONS},
-                    "mean_trial_s": round(float(np.mean([o.wall_s for o in outcomes])), 2)})
-                print(f"{spec.name} | {layout} | {cname}: execution "
-                      f"{_frac(outcomes, 'executed')}, prediction "
-                      f"{_frac(outcomes, 'predicted')}", flush=True)
-        blocks.append(_row_block(spec.name, cells, classes, layouts, args))
-        for layout in layouts:
-            every = [o for c in classes for o in cells[(layout, c)]]
-            counts = Counter(o.reason for o in every if o.reason)
-            reason_rows.append([spec.name, layout, len(every),
-                                *[counts.get(r, 0) for r in FAILURE_REASONS]])
-        if args.strips is not None and spec is specs[0]:
-            _write_strips(Path(args.strips), predictor, perception, cells, args)
+    tasks = [(i, layout, cname, t) for i in range(len(specs)) for layout in layouts
+             for cname in classes for t in range(args.trials)]
+    with closing(outcomes(tasks, args)) as results:
+        for spec in specs:
+            cells: dict[tuple[str, str], list[Outcome]] = {}
+            for layout in layouts:
+                for cname in classes:
+                    cell = [next(results) for _ in range(args.trials)]
+                    cells[(layout, cname)] = cell
+                    pick = drawn(args.seed, args.trials, args.draw, CLASS_NAMES.index(cname),
+                                 LAYOUTS.index(layout))
+                    reasons = Counter(o.reason for o in cell if o.reason)
+                    csv_rows.append({
+                        "row": spec.name, "layout": layout, "class": cname,
+                        "trials": len(cell),
+                        "prediction_success": sum(o.predicted for o in cell),
+                        f"prediction_success_{len(pick)}_drawn": sum(cell[i].predicted
+                                                                      for i in pick),
+                        "execution_success": sum(o.executed for o in cell),
+                        f"execution_success_{len(pick)}_drawn": sum(cell[i].executed
+                                                                     for i in pick),
+                        **{f"failed: {r}": reasons.get(r, 0) for r in FAILURE_REASONS},
+                        "mean_trial_s": round(float(np.mean([o.wall_s for o in cell])), 2)})
+                    print(f"{spec.name} | {layout} | {cname}: execution "
+                          f"{_frac(cell, 'executed')}, prediction "
+                          f"{_frac(cell, 'predicted')}", flush=True)
+            blocks.append(_row_block(spec.name, cells, classes, layouts, args))
+            for layout in layouts:
+                every = [o for c in classes for o in cells[(layout, c)]]
+                counts = Counter(o.reason for o in every if o.reason)
+                reason_rows.append([spec.name, layout, len(every),
+                                    *[counts.get(r, 0) for r in FAILURE_REASONS]])
+            if args.strips is not None and spec is specs[0]:
+                _write_strips(Path(args.strips), *spec.build(), cells, args)
     elapsed = time.perf_counter() - start
     thesis = [[name, *(f"{v}/10" for v in values)] for name, values in THESIS_TABLE_4_5.items()]
     thesis.append(["Total", *(f"{v}%" for v in THESIS_TOTALS_PCT)])
@@ -258,9 +310,8 @@ def _write_strips(folder: Path, predictor: GraspPredictor, perception: Perceptio
             if hit is None:
                 print(f"no {label} in the {layout} trials: no strip")
                 continue
-            result = run_cell(predictor, perception, layout, hit[0], args.trials, args.seed,
-                              record=hit[1])
-            assert isinstance(result, TrialResult)
+            result = run_one(predictor, perception, layout, hit[0], hit[1], args.seed,
+                             record_views=True)
             path = folder / f"{layout}_{label}_{hit[0]}_trial{hit[1]}.png"
             write_frame_strip(result, path)
             print(f"strip: {path}")
@@ -284,6 +335,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         help="Faster R-CNN checkpoint of scripts/table_4_4.py (detector.pt)")
     parser.add_argument("--grconvnet", type=Path, default=None,
                         help="GR-ConvNet checkpoint of scripts/table_4_4.py")
+    parser.add_argument("--perception", nargs="+", choices=PERCEPTIONS, default=None,
+                        help="the perceptions of the rows: the --detector's masks, "
+                             "simulator truth (default both)")
+    parser.add_argument("--predictors", nargs="+", choices=list(PREDICTORS), default=None,
+                        help="the grasp predictors of the rows (default every one whose "
+                             "checkpoints are given)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes that run trials (one torch thread each; the table "
+                             "is the same for any value)")
     parser.add_argument("--strips", type=Path, default=None,
                         help="folder for frame strips of one successful and one failed "
                              "trial per layout (first row)")
