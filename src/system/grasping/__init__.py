@@ -10,5 +10,6 @@ Evaluation", Table 4.5).
 * :mod:`~system.grasping.gripper` - a grasp rectangle as a gripper configuration;
 * :mod:`~system.grasping.trial` - one trial, its result and failure reasons;
 * :mod:`~system.grasping.strip` - a picture of a trial's frames;
-* :mod:`~system.grasping.table_4_5` - Table 4.5 over generated scenes.
+* :mod:`~system.grasping.table_4_5` - Table 4.5 over generated scenes;
+* :mod:`~system.grasping.arm_view_dataset` - detection frames from the arm's camera.
 """
