@@ -39,6 +39,11 @@ class Device:
     peak_tflops: float
     bandwidth_tb_s: float
 
+    @property
+    def traffic_scale(self) -> float:
+        """Bytes per float32 byte in the device's precision: 0.5 for bf16 and fp16."""
+        return 0.5 if self.precision in ("bf16", "fp16") else 1.0
+
 
 #: NVIDIA's published figures: H100 SXM5 (H100 datasheet: 989 TFLOP/s dense BF16 on tensor
 #: cores, 3.35 TB/s HBM3) and GTX 1080 Ti, the thesis' card (11.3 TFLOP/s FP32, 484 GB/s).

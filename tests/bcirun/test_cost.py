@@ -33,3 +33,4 @@ def test_bounds_are_the_slower_of_compute_and_memory_and_the_host_time():
     assert memory_bound.bound_ms(gpu) == pytest.approx(10_000.0)
     assert memory_bound.bound_ms(gpu, bytes_scale=0.5) == pytest.approx(5_000.0)
     assert compute_bound.host_ms(us_per_operator=10.0) == pytest.approx(1.0)
+    assert (gpu.traffic_scale, Device("bf16 toy", "bf16", 1.0, 0.1).traffic_scale) == (1.0, 0.5)

@@ -333,7 +333,7 @@ def cost_rows(models: Sequence[str], detections: int,
                                    "gb_moved": round(cost.bytes_moved / 1e9, 2),
                                    "operators": cost.operators}
             for d in DEVICES:
-                ms = cost.bound_ms(d, 0.5 if d.precision in ("bf16", "fp16") else 1.0)
+                ms = cost.bound_ms(d, d.traffic_scale)
                 row[f"{d.name} {d.precision} bound (ms)"] = round(ms, 3)
                 row[f"{d.name} {d.precision} fps at most"] = round(1e3 / ms)
             row["eager host (ms)"] = round(cost.host_ms(), 1)

@@ -14,7 +14,8 @@ target class cycling through the generator's classes), the camera panned and til
 target (:func:`~system.grasping.poses.aim_camera`) at the trial's speed, one rendered frame.
 Scenes are drawn with the key ``(ARM_VIEW_KEY, i)``: two numbers, where Table 4.5's keys
 have three, so no frame shows a layout of Table 4.5 at any seed. Objects with fewer than the
-generator's ``MIN_VISIBLE_PX`` pixels are not annotated, as in the generator. The frames
+generator's ``MIN_VISIBLE_PX`` pixels are not annotated, as in the generator (the masks and
+classes are :class:`~system.grasping.perception.SimulatorTruth`'s). The frames
 carry no grasp rectangles (the view is for detection; grasps are predicted in the look-down
 view).
 """
@@ -24,13 +25,12 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from oognet.data.format import DatasetWriter, load_annotations
-from oognet.sim.generate import MIN_VISIBLE_PX
+from oognet.data.format import DatasetWriter
+from system.grasping.perception import SimulatorTruth
 from system.grasping.poses import aim_camera
 from system.grasping.scene import CLASS_NAMES, LAYOUTS, generated_scene
 from system.grasping.settings import TrialSettings
@@ -77,7 +77,7 @@ def write_arm_view_dataset(out: str | os.PathLike[str], n_images: int, seed: int
     """
     if n_images < 1:
         raise ValueError(f"n_images must be >= 1, got {n_images}")
-    start = time.perf_counter()
+    start, objects = time.perf_counter(), 0
     speed = TrialSettings().speed_fraction
     info = {"generator": "system.grasping.arm_view_dataset", "seed": seed,
             "view": "the arm camera's selection view of a Table 4.5 trial",
@@ -93,13 +93,10 @@ def write_arm_view_dataset(out: str | os.PathLike[str], n_images: int, seed: int
                 frame = scene.robot.camera_frame()
                 image_id = writer.add_image(frame.rgb, frame.depth_m, layout=layout,
                                             target_class=target_class)
-                for body, mask in scene.masks(frame).items():
-                    if mask.sum() >= MIN_VISIBLE_PX:
-                        writer.add_object(image_id,
-                                          CLASS_NAMES.index(scene.objects[body].class_name) + 1,
-                                          mask, NO_GRASPS)
+                for obj in SimulatorTruth()(frame, scene):
+                    writer.add_object(image_id, CLASS_NAMES.index(obj.class_name) + 1,
+                                      obj.mask, NO_GRASPS)
+                    objects += 1
             finally:
                 scene.close()
-    coco = load_annotations(Path(out))
-    return ArmViewStats(images=len(coco["images"]), objects=len(coco["annotations"]),
-                        seconds=time.perf_counter() - start)
+    return ArmViewStats(images=n_images, objects=objects, seconds=time.perf_counter() - start)

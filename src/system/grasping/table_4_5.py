@@ -169,12 +169,20 @@ def _init_worker(args: argparse.Namespace) -> None:
     _worker.update(args=args, specs=row_specs(args)[0], built={})
 
 
-def _worker_outcome(task: Task) -> Outcome:
-    i, layout, cname, t = task
+def _built_row(i: int, args: argparse.Namespace) -> tuple[GraspPredictor, Perception]:
+    """Row ``i``'s predictor and perception, loaded once per process."""
+    if _worker.get("args") is not args:
+        _init_worker(args)
     built = _worker["built"]
     if i not in built:
         built[i] = _worker["specs"][i].build()
-    return outcome(*built[i], layout, cname, t, _worker["args"].seed)
+    return built[i]
+
+
+def _worker_outcome(task: Task) -> Outcome:
+    i, layout, cname, t = task
+    args = _worker["args"]
+    return outcome(*_built_row(i, args), layout, cname, t, args.seed)
 
 
 def outcomes(tasks: list[Task], args: argparse.Namespace) -> Iterator[Outcome]:
@@ -247,7 +255,7 @@ def table_4_5(args: argparse.Namespace) -> RunOutputs:
                 reason_rows.append([spec.name, layout, len(every),
                                     *[counts.get(r, 0) for r in FAILURE_REASONS]])
             if args.strips is not None and spec is specs[0]:
-                _write_strips(Path(args.strips), *spec.build(), cells, args)
+                _write_strips(Path(args.strips), *_built_row(0, args), cells, args)
     elapsed = time.perf_counter() - start
     thesis = [[name, *(f"{v}/10" for v in values)] for name, values in THESIS_TABLE_4_5.items()]
     thesis.append(["Total", *(f"{v}%" for v in THESIS_TOTALS_PCT)])
