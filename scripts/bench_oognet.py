@@ -6,6 +6,9 @@
     python scripts/bench_oognet.py --out bench/oognet --sizes 224 480x640
     python scripts/bench_oognet.py --out bench/oognet --sizes 224 480x640 --eager \
         --models oognet_resnet101 fasterrcnn_resnet50_fpn --no-train --profile --steps
+    python scripts/bench_oognet.py --out bench/oognet --sizes 224 480x640 --bf16 --no-train \
+        --models oognet_resnet101 fasterrcnn_resnet50_fpn \
+        --mapg outputs/oognet_cpu/run/oognet.pt --dataset data/grasp_sim_det
 
 Models and method: :mod:`oognet.evaluation.latency` (random weights, batch 1, detections
 capped at ``--detections``, OOGNet through its fast inference path and with ``--eager`` its
@@ -22,7 +25,16 @@ memory traffic per frame and the roofline bound they set on an H100 and on the t
 ``cost_<model>_<frame>: <GFLOP> GFLOP <GB> GB`` lines). Prints a Markdown table, then one line
 per timed frame size and model, ``oognet_r101_224: <ms> ms``, ``frcnn_r50_fpn_224: <ms> ms``
 and ``ratio_224: <x>`` (OOGNet's median over Faster R-CNN's; with ``--eager``,
-``oognet_r101_eager_224`` and ``ratio_eager_224`` before them), and writes
+``oognet_r101_eager_224`` and ``ratio_eager_224`` before them; with ``--bf16``, the fast path
+in bfloat16 timed beside, ``oognet_r101_bf16_224`` and ``ratio_bf16_224`` after them). ``--mapg
+CHECKPOINT --dataset DIR`` scores a trained checkpoint on its test split through the eager
+model and both fast paths (:mod:`oognet.evaluation.fast_path_scores`; ``oognet_fast_path_mapg.md``
+and ``mapg_<path>: <%>`` lines), which says whether bfloat16 costs accuracy.
+``--onnxruntime`` times each heavy part of the float32 fast path in torch and in ONNX Runtime
+side by side (:mod:`oognet.evaluation.onnxruntime_parts`; ``oognet_onnxruntime_parts.md`` and
+``onnxruntime_parts_<frame>: <x>`` lines, torch's time over ONNX Runtime's), and the whole
+fast path with ONNX Runtime as its engine beside the others (``oognet_r101_ort_224`` and
+``ratio_ort_224`` lines). It writes
 ``bench_oognet.csv``, ``bench_oognet.md`` and ``run.json`` (the run record, with the rows)
 into ``--out``. A benchmark, not a test: it asserts nothing.
 """
@@ -36,6 +48,7 @@ import torch
 
 from bcirun.cli import RunOutputs, script_parser, write_outputs
 from bcirun.tables import markdown_table
+from oognet.evaluation.fast_path_scores import fast_path_mapg
 from oognet.evaluation.latency import (
     MODELS,
     BenchSettings,
@@ -43,13 +56,16 @@ from oognet.evaluation.latency import (
     bench_fast_path_steps,
     build,
     cost_rows,
+    frame,
     frame_name,
+    inference_model,
     markdown,
     profile_inference,
     profile_markdown,
     steps_markdown,
     summary_lines,
 )
+from oognet.evaluation.onnxruntime_parts import compare_parts, parts_total
 from oognet.model.inference import optimise_for_inference
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,6 +90,22 @@ def profile_table(sizes: list[tuple[int, int]], settings: BenchSettings) -> str:
     return profile_markdown(profiles)
 
 
+def onnxruntime_table(sizes: list[tuple[int, int]], settings: BenchSettings
+                      ) -> tuple[str, list[str]]:
+    """:func:`compare_parts` of OOGNet ResNet-101's float32 fast path at every frame size, as
+    Markdown, and one ``onnxruntime_parts_<frame>: <x>`` line per frame."""
+    rows, lines = [], []
+    for size in sizes:
+        rgb, depth = frame(0, size)
+        parts = compare_parts(inference_model("oognet_resnet101", settings.detections, size),
+                              rgb, depth, runs=settings.runs, warmup=settings.warmup,
+                              threads=settings.threads)
+        total = parts_total(parts)
+        rows += [{"frame": frame_name(size), **r} for r in (*parts, total)]
+        lines.append(f"onnxruntime_parts_{frame_name(size)}: {total['speedup']}x")
+    return markdown_table(list(rows[0]), [list(r.values()) for r in rows]) + "\n", lines
+
+
 def main() -> None:
     ap = script_parser(__doc__, ROOT / "outputs" / "bench_oognet", seed=None)
     ap.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
@@ -96,6 +128,18 @@ def main() -> None:
     ap.add_argument("--cost", action="store_true",
                     help="count FLOPs and memory traffic per frame, with the GPU roofline "
                          "bounds (oognet_cost.md)")
+    ap.add_argument("--bf16", action="store_true",
+                    help="also time OOGNet's fast path in bfloat16")
+    ap.add_argument("--mapg", metavar="CHECKPOINT",
+                    help="score this oognet.pt on --dataset's test split through the eager "
+                         "model and both fast paths (oognet_fast_path_mapg.md)")
+    ap.add_argument("--onnxruntime", action="store_true",
+                    help="time the fast path's heavy parts in torch and in ONNX Runtime "
+                         "(oognet_onnxruntime_parts.md), and the fast path on ONNX Runtime "
+                         "beside the others (needs the onnx extra)")
+    ap.add_argument("--dataset", help="the grasp dataset folder of --mapg")
+    ap.add_argument("--split-seed", type=int, default=0,
+                    help="the seed of --mapg's 4:1 split (the training run's seed)")
     ap.add_argument("--quick", action="store_true",
                     help="smoke run: 3 timed calls, 1 warm-up, batch 1 (overrides the three)")
     args = ap.parse_args()
@@ -103,9 +147,22 @@ def main() -> None:
         args.runs, args.warmup, args.batch = min(args.runs, 3), 1, 1
     if args.device == "cuda" and not torch.cuda.is_available():
         ap.error("--device cuda but torch sees no CUDA device")
+    if args.onnxruntime and args.device != "cpu":
+        ap.error("--onnxruntime compares the engines on the CPU: leave out --device cuda")
+    if bool(args.mapg) != bool(args.dataset):
+        ap.error("--mapg and --dataset go together")
     settings = BenchSettings(args.device, args.threads, args.runs, args.warmup, args.batch,
-                             args.detections, args.eager)
+                             args.detections, args.eager, args.bf16, args.onnxruntime)
     texts = {}
+    mapg_lines = []
+    if args.mapg:
+        torch.set_num_threads(settings.threads)
+        scores = fast_path_mapg(args.mapg, args.dataset, args.split_seed)
+        texts["oognet_fast_path_mapg.md"] = markdown_table(
+            ["path", "mAPg (%)", "test images"],
+            [[r["path"], r["mapg_pct"], r["test_images"]] for r in scores]) + "\n"
+        print(texts["oognet_fast_path_mapg.md"])
+        mapg_lines = [f"mapg_{r['key']}: {r['mapg_pct']} %" for r in scores]
     if args.profile:
         texts["oognet_profile.md"] = profile_table(args.sizes, settings)
         print(texts["oognet_profile.md"])
@@ -123,12 +180,16 @@ def main() -> None:
         print(texts["oognet_cost.md"])
         cost_lines = [f"cost_{r['model']}_{r['frame']}: {r['gflop']} GFLOP {r['gb_moved']} GB"
                       for r in costs]
+    ort_lines = []
+    if args.onnxruntime:
+        texts["oognet_onnxruntime_parts.md"], ort_lines = onnxruntime_table(args.sizes, settings)
+        print(texts["oognet_onnxruntime_parts.md"])
     rows = bench(args.models, settings, args.sizes, train=not args.no_train)
     texts["bench_oognet.md"] = table = markdown(rows)
     write_outputs(args.out, RunOutputs(
         {"bench_oognet.csv": rows}, texts, table.rstrip("\n"),
         {"settings": asdict(settings), "torch": torch.__version__, "rows": rows}), args)
-    print("\n".join([*cost_lines, *summary_lines(rows)]))
+    print("\n".join([*mapg_lines, *cost_lines, *ort_lines, *summary_lines(rows)]))
 
 
 if __name__ == "__main__":

@@ -87,9 +87,10 @@ def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
 def run_record(arguments: Mapping[str, Any], **extra: Any) -> dict[str, Any]:
     """The JSON run record a script writes beside its results: the seed (``arguments["seed"]``,
     ``None`` for a script without one), the arguments (paths as text), the code version
-    (:func:`code_version`), when it was written, and ``extra`` fields."""
+    (:func:`code_version`), when it was written, the CPU (:func:`cpu_model`: timings and
+    float sums depend on it), and ``extra`` fields."""
     plain = {k: str(v) if isinstance(v, PurePath) else
              [str(x) if isinstance(x, PurePath) else x for x in v] if isinstance(v, list) else v
              for k, v in arguments.items()}
     return {"seed": arguments.get("seed"), "arguments": plain, "code_version": code_version(),
-            "written": datetime.now().isoformat(timespec="seconds"), **extra}
+            "written": datetime.now().isoformat(timespec="seconds"), "cpu": cpu_model(), **extra}

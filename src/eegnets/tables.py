@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 from hydra.utils import instantiate
 from sklearn.base import BaseEstimator
-from tqdm.auto import tqdm
 
 from bcirun.cli import script_parser
 from bcirun.config import compose_run_config
+from bcirun.progress import progress_bar
 from bcirun.tables import markdown_table
 from eegnets.epochs import Paradigm, SubjectEpochs, evaluation_units, load_subject_epochs
 from eegnets.evaluation import evaluate_estimator
@@ -113,9 +113,9 @@ def run_rows(rows: Sequence[Row], overrides: list[str], subjects: Sequence[int],
     source, paradigm = instantiate(cfg.data.source), Paradigm.from_config(cfg.data.paradigm)
     split = cfg.data.split
     units = evaluation_units([load_subject_epochs(source, s, paradigm)
-                              for s in tqdm(subjects, desc="data")], split.protocol)
+                              for s in progress_bar(subjects, desc="data")], split.protocol)
     results = []
-    for row in tqdm([r for r in rows if r.runnable], desc="rows"):
+    for row in progress_bar([r for r in rows if r.runnable], desc="rows"):
         if row.make is not None:
             runs_ = []
             for e in units:  # the same unit checks and run count as train.py's rows

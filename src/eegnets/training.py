@@ -32,11 +32,11 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import Logger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
-from tqdm.auto import tqdm
 
 from bcirun.checkpoint_io import AtomicCheckpointIO
 from bcirun.files import atomic_write_text
 from bcirun.optim import make_optimizer
+from bcirun.progress import progress_bar
 from bcirun.tables import write_csv
 from eegnets.datamodule import EEGDataModule
 from eegnets.decoder import EEGDecoder, inference_time_s
@@ -276,7 +276,7 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
         raise ValueError("model.pretrain=other_subjects needs a within-subject protocol "
                          f"(session or kfold; got {split.protocol!r}) and at least 2 subjects "
                          f"(got {subjects})")
-    units = evaluation_units([load_subject_epochs(source, s, paradigm) for s in tqdm(
+    units = evaluation_units([load_subject_epochs(source, s, paradigm) for s in progress_bar(
         subjects, desc="data", unit="subject")], split.protocol)
     units = [align_epochs(e, cfg.model.get("align")) for e in units]  # small_data; null: none
     plan = []  # (epochs, protocol, runs) per unit, all checked before the first fit
@@ -287,7 +287,7 @@ def run_experiment(cfg: DictConfig, output_dir: Path) -> ExperimentResult:
                             epochs.subject)
         plan.append((epochs, protocol, runs))
     rows: list[dict] = []
-    bar = tqdm(total=sum(runs for *_, runs in plan), desc=cfg.experiment_name, unit="fit")
+    bar = progress_bar(total=sum(runs for *_, runs in plan), desc=cfg.experiment_name, unit="fit")
     for index, (epochs, protocol, runs) in enumerate(plan):
         subject = epochs.subject
         pretrained = None

@@ -77,5 +77,6 @@ def test_run_record_keeps_seed_arguments_and_code_version(tmp_path):
     assert record["arguments"] == {"seed": 3, "out": str(tmp_path),
                                    "runs": [str(tmp_path / "a"), "b"]}
     assert record["code_version"] == code_version()
+    assert record["cpu"] == cpu_model() and "torch kernels" in record["cpu"]
     assert json.loads(json.dumps(record)) == record  # JSON as it is, nothing lost
     assert run_record({"out": "x"})["seed"] is None

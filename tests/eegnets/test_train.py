@@ -33,17 +33,39 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+FAST_DEV_EXPERIMENTS = ["mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn"]
+
+
+@pytest.fixture(scope="module")
+def fast_dev_runs(tmp_path_factory) -> dict[str, tuple[int, str, str, Path]]:
+    """``train.py experiment=E trainer.fast_dev_run=true`` of every experiment, the runs side
+    by side (mostly start-up, which the two cores share): E -> (return code, stdout, stderr,
+    run folder)."""
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    started = {}
+    for experiment in FAST_DEV_EXPERIMENTS:
+        cwd = tmp_path_factory.mktemp(experiment)
+        out = cwd / "run"
+        started[experiment] = out, subprocess.Popen(
+            [sys.executable, str(ROOT / "train.py"), f"experiment={experiment}",
+             "trainer.fast_dev_run=true", *SMALL, f"hydra.run.dir={out}"], cwd=cwd, env=env,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = {}
+    for experiment, (out, proc) in started.items():
+        stdout, stderr = proc.communicate(timeout=600)
+        runs[experiment] = proc.returncode, stdout, stderr, out
+    return runs
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("experiment", ["mi_csp_cnn", "p300_pca_cnn", "mi_cnn", "p300_cnn"])
-def test_fast_dev_run_writes_every_output(experiment, tmp_path):
-    out = tmp_path / "run"
-    proc = _train([f"experiment={experiment}", "trainer.fast_dev_run=true", *SMALL,
-                   f"hydra.run.dir={out}"], tmp_path)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+@pytest.mark.parametrize("experiment", FAST_DEV_EXPERIMENTS)
+def test_fast_dev_run_writes_every_output(experiment, fast_dev_runs):
+    returncode, stdout, stderr, out = fast_dev_runs[experiment]
+    assert returncode == 0, stderr[-3000:]
     for name in ("config_resolved.yaml", "metrics.csv", "subjects.csv", "results.md",
                  "confusion_matrix.png", "confusion_matrix.csv"):
         assert (out / name).is_file(), name
-    assert "| CA(%) |" in proc.stdout and "Thesis" in proc.stdout
+    assert "| CA(%) |" in stdout and "Thesis" in stdout
     assert f"experiment_name: {experiment}" in (out / "config_resolved.yaml").read_text()
     rows = _rows(out / "metrics.csv")
     assert len(rows) == 1 and rows[0]["seed"] == str(1000 * 1 + 0)

@@ -33,7 +33,8 @@ from oognet.model.export import (
     detector_inputs,
     read_checkpoint,
 )
-from oognet.model.inference import BATCH_NORMS
+from oognet.model.inference import BATCH_NORMS, LowPrecision
+from oognet.model.onnx_engine import OnnxRuntimePart
 
 H, W = 60, 80
 NAMES = ["mug", "duck"]
@@ -147,6 +148,33 @@ def test_loader_returns_the_documented_fields_equal_to_the_eager_model(kind, fas
     best = objects[0].score
     assert all(o.score >= best for o in load_grasp_detector(files[kind], min_score=best)(
         rgb, depth))
+
+
+def test_loader_runs_a_checkpoint_in_bfloat16_and_refuses_it_elsewhere(files):
+    detector = load_grasp_detector(files["checkpoint"], precision="bfloat16")
+    assert any(isinstance(m, LowPrecision) for m in detector.predict.modules())
+    rgb, depth = frame(0)
+    assert all(isinstance(o.score, float) and len(o.grasp) == 5 for o in detector(rgb, depth))
+    for path, fast in ((files["program"], True), (files["checkpoint"], False)):
+        with pytest.raises(ValueError, match="precision='bfloat16', engine='torch' need a"):
+            load_grasp_detector(path, fast=fast, precision="bfloat16")
+        with pytest.raises(ValueError, match="engine='onnxruntime' need a checkpoint"):
+            load_grasp_detector(path, fast=fast, engine="onnxruntime")
+    with pytest.raises(ValueError, match="runs on the CPU"):
+        load_grasp_detector(files["checkpoint"], device="cuda", engine="onnxruntime")
+
+
+def test_loader_runs_a_checkpoint_on_onnxruntime_as_on_torch(files):
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnxscript")
+    detector = load_grasp_detector(files["checkpoint"], engine="onnxruntime")
+    assert any(isinstance(m, OnnxRuntimePart) for m in detector.predict.modules())
+    rgb, depth = frame(0)
+    got, ref = detector(rgb, depth), load_grasp_detector(files["checkpoint"])(rgb, depth)
+    assert len(got) == len(ref) > 0
+    for g, r in zip(got, ref, strict=True):
+        assert g.label == r.label and g.score == pytest.approx(r.score, abs=1e-4)
+        np.testing.assert_allclose(g.grasp, r.grasp, rtol=1e-4, atol=1e-2)
 
 
 def test_files_carry_class_names_normalisation_and_run_config(model, files):

@@ -4,15 +4,25 @@ timing and profile report what ran; on the ResNet-18 profile at 64 px."""
 
 from __future__ import annotations
 
+import copy
+import warnings
+
 import pytest
 import torch
 from torch import nn
 from torchvision.ops import FrozenBatchNorm2d
 
 from oognet.evaluation.latency import PROFILE_PARTS, profile_inference, summary_lines
-from oognet.model import OOGNet, oognet
+from oognet.model import OOGNet, inference, oognet
 from oognet.model.heads import roi_pool
-from oognet.model.inference import fold_batch_norm_, optimise_for_inference
+from oognet.model.inference import (
+    LowPrecision,
+    SplitRoIPool,
+    fold_batch_norm_,
+    heavy_parts,
+    optimise_for_inference,
+)
+from oognet.model.onnx_engine import OnnxRuntimePart
 from oognet.model.profiles import profile_sizes
 
 SIZE = 64
@@ -167,3 +177,137 @@ def test_summary_puts_the_eager_lines_first_and_ends_with_the_fast_path():
     assert summary_lines(rows) == ["oognet_r101_eager_224: 900.0 ms", "ratio_eager_224: 4.50",
                                    "oognet_r101_224: 300.0 ms", "frcnn_r50_fpn_224: 200.0 ms",
                                    "ratio_224: 1.50"]
+
+
+@pytest.mark.parametrize("workers", [2, 3])
+def test_split_pooling_returns_the_pooled_features_bit_for_bit(workers):
+    """Two images with different box counts: every chunk runs the same kernel, and the
+    features come back image by image, box by box."""
+    g = torch.Generator().manual_seed(3)
+    features = {"0": torch.randn(2, 16, 8, 8, generator=g)}
+    boxes = [torch.rand(7, 2, generator=g) * 30, torch.rand(4, 2, generator=g) * 30]
+    boxes = [torch.cat([b, b + 5 + 20 * torch.rand(b.shape, generator=g)], 1) for b in boxes]
+    shapes = [(SIZE, SIZE), (SIZE, SIZE)]
+    pool = roi_pool()
+    with torch.inference_mode():
+        direct = pool(features, boxes, shapes)
+        split = SplitRoIPool(pool, workers)(features, boxes, shapes)
+        few = SplitRoIPool(pool, workers)(features, [boxes[0][:1], boxes[1][:1]], shapes)
+    assert split.shape == (11, 16, 14, 14)
+    assert torch.equal(split, direct)
+    assert torch.equal(few, pool(features, [boxes[0][:1], boxes[1][:1]], shapes))
+    with pytest.raises(ValueError, match="workers"):
+        SplitRoIPool(pool, 0)
+
+
+def test_fast_path_with_split_pooling_on_two_threads_is_the_eager_model(monkeypatch):
+    eager = model_with_statistics("bn")
+    fast = optimise_for_inference(eager)
+    assert isinstance(fast.roi_heads.box_roi_pool, SplitRoIPool)
+    monkeypatch.setattr(fast.roi_heads.box_roi_pool, "workers", 2)
+    rgb, depth = frames()
+    with torch.inference_mode():
+        assert_same_detections(fast(rgb, depth), eager(rgb, depth))
+
+
+@pytest.mark.parametrize("box_head", ["mlp", "resnet"])
+def test_bfloat16_runs_the_heavy_parts_in_bfloat16_and_returns_float32(box_head):
+    eager = model_with_statistics("frozen_bn", box_head=box_head)
+    fast = optimise_for_inference(eager, precision="bfloat16")
+    low = [m for m in fast.modules() if isinstance(m, LowPrecision)]
+    assert len(low) == 5  # two streams, RPN conv, class/box features, grasp trunk
+    assert all(p.dtype == torch.bfloat16 for m in low for p in m.parameters())
+    assert fast.roi_heads.box_predictor.cls_score.weight.dtype == torch.float32
+    assert eager.backbone.rgb_stream[0].weight.dtype == torch.float32  # the original is kept
+    rgb, depth = frames()
+    with torch.inference_mode():
+        out = fast(rgb, depth)
+        # each part within bfloat16's rounding of its float32 original (8 significant bits)
+        x = torch.randn(2, 3, SIZE, SIZE, generator=torch.Generator().manual_seed(4))
+        folded = optimise_for_inference(eager)
+        low_out, ref = fast.backbone.rgb_stream(x), folded.backbone.rgb_stream(x)
+    assert low_out.dtype == torch.float32
+    assert ((low_out - ref).norm() / ref.norm()).item() < 0.03
+    assert all(d["boxes"].dtype == d["grasps"].dtype == torch.float32 and d["boxes"].shape[0]
+               for d in out)
+    with pytest.raises(ValueError, match="precision must be one of"):
+        optimise_for_inference(eager, precision="float16")
+
+
+@pytest.mark.parametrize("fast_kernels", [True, False])
+def test_bfloat16_warns_once_on_a_cpu_without_fast_bfloat16(monkeypatch, fast_kernels):
+    monkeypatch.setattr(inference, "cpu_has_fast_bfloat16", lambda: fast_kernels)
+    inference._warn_slow_bfloat16.cache_clear()
+    part = LowPrecision(nn.Conv2d(3, 4, 3), torch.bfloat16)
+    x = torch.randn(1, 3, 8, 8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        part(x)
+        part(x)
+    slow = [w for w in caught if "without fast bfloat16 kernels" in str(w.message)]
+    assert len(slow) == (0 if fast_kernels else 1)
+    assert all(w.category is RuntimeWarning for w in slow)
+    inference._warn_slow_bfloat16.cache_clear()
+
+
+def test_summary_puts_the_bfloat16_lines_after_each_frames_lines():
+    rows = [{"benchmark": "inference", "model": m, "frame": f, "median_ms": ms}
+            for m, f, ms in (("oognet_resnet101", "224", 300.0),
+                             ("fasterrcnn_resnet50_fpn", "224", 200.0),
+                             ("oognet_resnet101_bf16", "224", 250.0),
+                             ("oognet_resnet101", "480x640", 800.0),
+                             ("oognet_resnet101_bf16", "480x640", 500.0))]
+    assert summary_lines(rows) == ["oognet_r101_224: 300.0 ms", "frcnn_r50_fpn_224: 200.0 ms",
+                                   "ratio_224: 1.50", "oognet_r101_bf16_224: 250.0 ms",
+                                   "ratio_bf16_224: 1.25", "oognet_r101_480x640: 800.0 ms",
+                                   "oognet_r101_bf16_480x640: 500.0 ms"]
+
+
+def test_min_score_runs_the_grasp_branch_only_on_the_detections_kept():
+    eager = model_with_statistics("bn")
+    rgb, depth = frames()
+    with torch.inference_mode():
+        ref = eager(rgb, depth)
+    # midway between two of the scores near the middle, at least 1e-3 apart: float rounding
+    # of the fast path cannot cross it
+    ordered = torch.cat([d["scores"] for d in ref]).sort(descending=True).values.tolist()
+    i = next(i for i in range(len(ordered) // 2, len(ordered) - 1)
+             if ordered[i] - ordered[i + 1] > 1e-3)
+    threshold = (ordered[i] + ordered[i + 1]) / 2
+    fast = optimise_for_inference(eager, min_score=threshold)
+    grasped: list[int] = []
+    fast.roi_heads.grasp_head.register_forward_hook(
+        lambda _m, inputs, _o: grasped.append(int(inputs[0].shape[0])))
+    with torch.inference_mode():
+        out = fast(rgb, depth)
+    kept = [{k: v[d["scores"] >= threshold] for k, v in d.items()} for d in ref]
+    assert_same_detections(out, kept)
+    assert grasped == [sum(d["boxes"].shape[0] for d in kept)]
+    assert grasped[0] < sum(d["boxes"].shape[0] for d in ref)  # fewer deep ends run
+
+
+@pytest.mark.parametrize("box_head", ["mlp", "resnet"])
+def test_onnxruntime_engine_returns_the_eager_detections_and_grasps(box_head):
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnxscript")
+    eager = model_with_statistics("frozen_bn", box_head=box_head)
+    fast = optimise_for_inference(eager, engine="onnxruntime")
+    parts = [getattr(owner, key) for owner, key in heavy_parts(fast).values()]
+    assert len(parts) == 5 and all(isinstance(p, OnnxRuntimePart) for p in parts)
+    rgb, depth = frames()
+    with torch.inference_mode():
+        assert_same_detections(fast(rgb, depth), eager(rgb, depth))
+        # another frame size, so other map sizes and counts: the exported shapes are free
+        rgb2, depth2 = (torch.nn.functional.interpolate(x[None].float(), size=(80, 96))
+                        .to(torch.uint8)[0] for x in (rgb[0], depth[0]))
+        assert_same_detections(fast([rgb2], [depth2]), eager([rgb2], [depth2]))
+    with pytest.raises(TypeError, match="cannot be copied"):
+        copy.deepcopy(fast)
+
+
+def test_onnxruntime_engine_refuses_what_it_cannot_run():
+    eager = model_with_statistics("frozen_bn")
+    with pytest.raises(ValueError, match="engine must be one of"):
+        optimise_for_inference(eager, engine="tensorrt")
+    with pytest.raises(ValueError, match="runs float32"):
+        optimise_for_inference(eager, engine="onnxruntime", precision="bfloat16")

@@ -18,6 +18,7 @@ from torchvision.models.detection.image_list import ImageList
 from oognet.metrics.mapg import mapg
 from oognet.model import OOGNet, fit_target_stats, load_oognet, oognet, save_oognet
 from oognet.model.backbone import TwoStreamBackbone
+from oognet.model.inference import optimise_for_inference
 from oognet.model.rpn import fit_anchor_sizes, input_scale
 from oognet.optim import optimizer_and_schedule
 from oognet.training.grasp import ground_truth_of, predictions_of
@@ -443,7 +444,10 @@ def test_one_sgd_step_of_the_thesis_recipe_lowers_the_loss_on_a_fixed_batch(batc
 def test_tiny_model_overfits_two_scenes_to_full_mapg(batch):
     """120 Adam steps on two scenes: the joint loss falls to under half its start and, scored
     on the same scenes by the evaluator (4.7.3), every object is found with a correct grasp
-    ranked first (mAPg 1.0). At lr 3e-4 this held from step 100 to 150 at torch seeds 0-4."""
+    ranked first (mAPg 1.0), through the eager model and both fast inference paths. At lr 3e-4
+    this held from step 100 to 150 at torch seeds 0-4. Two torch threads: the run is
+    convolution-bound and the suite runs one test at a time."""
+    torch.set_num_threads(2)  # the autouse one_thread fixture restores the count after
     rgb, depth, targets = batch
     model = small_model()
     model.set_target_stats(fit_target_stats(targets, model.roi_heads.grasp_coder))
@@ -464,6 +468,11 @@ def test_tiny_model_overfits_two_scenes_to_full_mapg(batch):
     truth = [ground_truth_of({"rgb": r, "target": t}) for r, t in zip(rgb, targets, strict=True)]
     score, per_class = mapg(truth, [predictions_of(d) for d in out])
     assert per_class == {1: 1.0, 2: 1.0} and score == 1.0
+    # The fast inference path finds the same, in float32 and rounded to bfloat16.
+    for precision in ("float32", "bfloat16"):
+        with torch.inference_mode():
+            fast = optimise_for_inference(model, precision=precision)(rgb, depth)
+        assert mapg(truth, [predictions_of(d) for d in fast])[0] == 1.0, precision
 
 
 def test_input_scale_follows_the_rcnn_transform():

@@ -178,6 +178,9 @@ def _epoch_means(path: Path, key: str) -> list[float]:
 
 @pytest.mark.slow
 def test_two_stage_run_learns_and_exports_the_best_checkpoint(tmp_path, boxes_dataset):
+    # Two torch threads: the grasp trunk's convolutions are most of the run, the suite runs
+    # one test at a time, and the bar below has a wide margin (see there).
+    torch.set_num_threads(2)  # the autouse one_thread fixture restores the count after
     root = boxes_dataset(tmp_path / "boxes", n_images=20, seed=1)
     out = tmp_path / "run"
     cfg = _toy_cfg(out, root, "model.epochs.rpn=1", "model.epochs.end_to_end=6")

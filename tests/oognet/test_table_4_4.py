@@ -13,6 +13,7 @@ import math
 import re
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -286,10 +287,14 @@ def test_full_profile_names_every_missing_weights_file_before_training(tmp_path,
 
 @pytest.mark.slow
 def test_full_profile_trains_every_thesis_size_model_from_the_weights_files(tmp_path,
-                                                                            boxes_dataset):
+                                                                            boxes_dataset,
+                                                                            monkeypatch):
     """The GPU command's path on the CPU at a budget of one step per stage: thesis sizes
     (ResNet-50 detector, FCGN on ResNet-50 and -101, GR-ConvNet c = 32, two-stream ResNet-101
-    OOGNet, 224 px), each ResNet built from its file in --weights-dir."""
+    OOGNet), each ResNet built from its file in --weights-dir. The input is the toy frames'
+    own 96 px instead of 224 and the frame-rate timing has one warm-up call instead of the
+    profile's 10, which only cut the test's time."""
+    monkeypatch.setitem(PROFILES, "full", replace(PROFILES["full"], fps_warmup=1))
     root = boxes_dataset(tmp_path / "boxes", n_images=6)
     weights, ckpt, out = tmp_path / "weights", tmp_path / "ckpt", tmp_path / "run"
     weights.mkdir()
@@ -301,8 +306,8 @@ def test_full_profile_trains_every_thesis_size_model_from_the_weights_files(tmp_
     budget = ["data.max_train_images=2", "data.batch_size=2", "data.num_workers=0",
               "model.epochs.rpn=1", "model.epochs.end_to_end=1"]
     rows = run_table(tmp_path, out, profile="full", root=root, weights_dir=weights,
-                     checkpoint_dir=ckpt, device="cpu", num_threads=1, no_progress=True,
-                     override=budget)
+                     checkpoint_dir=ckpt, device="cpu", num_threads=2, no_progress=True,
+                     override=budget, input_size=96)
     assert [r["key"] for r in rows] == [r.key for r in ROWS]
     with (out / "table_4_4.csv").open() as f:
         networks = {r["key"]: r["networks"] for r in csv.DictReader(f)}

@@ -24,18 +24,26 @@ from system.online.user import UserModel
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _train(out: Path, experiment: str) -> Path:
-    cmd = [sys.executable, "train.py", f"experiment={experiment}", "data.subjects=[1]",
-           "data.source.n_subjects=1", "data.source.n_sessions=2", "trainer.max_epochs=8",
-           f"hydra.run.dir={out}"]
-    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, timeout=600)
-    return out
+def _train(runs: dict[str, str]) -> list[Path]:
+    """``train.py experiment=<value>`` into each folder ``<key>``, the runs side by side (one
+    process each: most of a short run is start-up, which the two cores share)."""
+    procs = [subprocess.Popen([sys.executable, "train.py", f"experiment={experiment}",
+                               "data.subjects=[1]", "data.source.n_subjects=1",
+                               "data.source.n_sessions=2", "trainer.max_epochs=8",
+                               f"hydra.run.dir={out}"], cwd=ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+             for out, experiment in runs.items()]
+    for proc in procs:
+        log, _ = proc.communicate(timeout=600)
+        assert proc.returncode == 0, log[-2000:]
+    return [Path(out) for out in runs]
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> tuple[Path, Path]:
     base = tmp_path_factory.mktemp("online_decoders")
-    return _train(base / "mi", "mi_online"), _train(base / "p300", "p300_online")
+    mi, p300 = _train({str(base / "mi"): "mi_online", str(base / "p300"): "p300_online"})
+    return mi, p300
 
 
 @pytest.fixture(scope="module")

@@ -27,8 +27,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.datamodule import collate
 from oognet.data.dataset import Sample
 from oognet.model.backbone import RESNET_WEIGHT_FILES
@@ -167,7 +167,7 @@ def fit_epochs(model: nn.Module, loader: Iterable[list[Sample]],
     Returns the per-epoch mean loss per sample and leaves ``model`` in eval mode."""
     model.train()
     history: list[float] = []
-    bar = tqdm(range(epochs), desc=name, disable=not progress)
+    bar = progress_bar(range(epochs), enabled=progress, desc=name)
     for _ in bar:
         total, n = 0.0, 0
         for batch in loader:

@@ -9,7 +9,9 @@ weights_backbone=None)`` at ``min_size = max_size = 224``. Inference: eval mode 
 ``torch.inference_mode``, batch 1, one 224 x 224 RGB-D frame (or, for another frame size,
 every model resized to that frame itself: ``min_size``, ``max_size`` = its shorter and longer
 side), OOGNet through its fast inference path (:func:`oognet.model.inference.
-optimise_for_inference`; with ``eager`` also the eager model, ``<name>_eager``). The models
+optimise_for_inference`; with ``eager`` also the eager model, ``<name>_eager``; with ``bf16``
+also the fast path in bfloat16, ``<name>_bf16``; with ``ort`` also the fast path with ONNX
+Runtime as the engine of its heavy parts, ``<name>_ort``). The models
 of one frame size are timed side by side (:func:`bcirun.timing.time_side_by_side`: median
 and 90th percentile over the timed calls after the warm-up), so their ratio does not follow
 the machine's load. Random weights score every class alike, so every model would return its
@@ -51,15 +53,21 @@ OOGNET_CONFIGS = {  # name -> oognet() arguments (random weights, as each profil
 }
 MODELS = (*OOGNET_CONFIGS, "fasterrcnn_resnet50_fpn")
 EAGER = "_eager"  # suffix of an OOGNet timed through its eager model
+BF16 = "_bf16"  # suffix of an OOGNet timed through its fast path in bfloat16
+ORT = "_ort"  # suffix of an OOGNet timed through its fast path on ONNX Runtime
+VARIANTS = (EAGER, BF16, ORT)
 # The machine-readable summary: model -> the name of its line
 SUMMARY_NAMES = {"oognet_resnet101": "oognet_r101", "fasterrcnn_resnet50_fpn": "frcnn_r50_fpn",
-                 f"oognet_resnet101{EAGER}": f"oognet_r101{EAGER}"}
+                 **{f"oognet_resnet101{v}": f"oognet_r101{v}" for v in VARIANTS}}
 # The fast inference path built up one change at a time: name -> optimise_for_inference options
 FAST_PATH_STEPS = {
     "eager": None,
-    "+ batch norm folded": {"pool_reduced": False, "channels_last": False},
-    "+ reduction before ROI pooling": {"channels_last": False},
-    "+ channels_last": {},
+    "+ batch norm folded": {"pool_reduced": False, "channels_last": False,
+                            "split_pooling": False},
+    "+ reduction before ROI pooling": {"channels_last": False, "split_pooling": False},
+    "+ channels_last": {"split_pooling": False},
+    "+ ROI pooling on all threads": {},
+    "+ bfloat16 (changes outputs by its rounding)": {"precision": "bfloat16"},
 }
 # The record_function scopes of one OOGNet inference call, in call order
 PROFILE_PARTS = ("transform", "backbone", "rpn", "box_head", "box_nms", "grasp_branch",
@@ -69,8 +77,8 @@ PROFILE_PARTS = ("transform", "backbone", "rpn", "box_head", "box_nms", "grasp_b
 @dataclass(frozen=True)
 class BenchSettings:
     """How the benchmark runs: device, torch threads, timed calls, untimed warm-up calls,
-    images per training step, detections per image at most, whether OOGNet's eager model is
-    timed too."""
+    images per training step, detections per image at most, whether OOGNet's eager model, its
+    bfloat16 fast path and its fast path on ONNX Runtime are timed too."""
 
     device: str = "cpu"
     threads: int = 2
@@ -79,6 +87,8 @@ class BenchSettings:
     batch: int = 2
     detections: int = 10
     eager: bool = False  # also time OOGNet's eager model beside its fast inference path
+    bf16: bool = False  # also time OOGNet's fast path in bfloat16
+    ort: bool = False  # also time OOGNet's fast path with ONNX Runtime as its engine
 
 
 def frame_name(size: tuple[int, int]) -> str:
@@ -136,10 +146,15 @@ def network_input(model: nn.Module) -> int:
 def inference_model(name: str, detections: int, size: tuple[int, int] = (SIZE, SIZE),
                     ) -> nn.Module:
     """Model ``name`` (of :data:`MODELS`, an OOGNet's with :data:`EAGER` appended for its
-    eager model) in eval mode, as it is timed: an OOGNet through its fast inference path."""
-    eager = name.endswith(EAGER)
-    model = build(name.removesuffix(EAGER), detections, size).eval()
-    return optimise_for_inference(model) if isinstance(model, OOGNet) and not eager else model
+    eager model, :data:`BF16` for its fast path in bfloat16 or :data:`ORT` for its fast path
+    on ONNX Runtime) in eval mode, as it is timed: an OOGNet through its fast inference
+    path."""
+    variant = next((v for v in VARIANTS if name.endswith(v)), "")
+    model = build(name.removesuffix(variant), detections, size).eval()
+    if not isinstance(model, OOGNet) or variant == EAGER:
+        return model
+    return optimise_for_inference(model, precision="bfloat16" if variant == BF16 else "float32",
+                                  engine="onnxruntime" if variant == ORT else "torch")
 
 
 def bench_inference(names: Sequence[str], settings: BenchSettings,
@@ -298,7 +313,9 @@ def bench(models: Sequence[str], settings: BenchSettings,
         One row per benchmark, times in milliseconds (:meth:`bcirun.timing.Timing.row`).
     """
     torch.set_num_threads(settings.threads)
-    timed = [*models, *(f"{m}{EAGER}" for m in models if settings.eager and m in OOGNET_CONFIGS)]
+    variants = [suffix for suffix, on in ((EAGER, settings.eager), (BF16, settings.bf16),
+                                          (ORT, settings.ort)) if on]
+    timed = [*models, *(f"{m}{v}" for v in variants for m in models if m in OOGNET_CONFIGS)]
     rows = [row for size in sizes for row in bench_inference(timed, settings, size)]
     train_names = [name for name in models if train and name in OOGNET_CONFIGS]
     if not train_names:
@@ -358,21 +375,26 @@ def summary_lines(rows: list[dict[str, Any]]) -> list[str]:
     ``frcnn_r50_fpn_<frame>: <ms> ms`` (median inference latency) and ``ratio_<frame>: <x>``
     (OOGNet's median over Faster R-CNN's), for the models that were timed; where OOGNet's
     eager model was timed too, its ``oognet_r101_eager_<frame>`` and ``ratio_eager_<frame>``
-    lines come first, for every frame."""
+    lines come first, for every frame; where its bfloat16 fast path or its fast path on ONNX
+    Runtime was timed, ``oognet_r101_bf16_<frame>`` and ``ratio_bf16_<frame>`` (or ``_ort``)
+    follow each frame's lines."""
     eager, lines = [], []
     for size in dict.fromkeys(r["frame"] for r in rows if r["benchmark"] == "inference"):
         medians = {r["model"]: r["median_ms"] for r in rows
                    if r["benchmark"] == "inference" and r["frame"] == size}
         named = {SUMMARY_NAMES[m]: ms for m, ms in medians.items() if m in SUMMARY_NAMES}
         base = named.get("frcnn_r50_fpn")
-        slow = named.pop(f"oognet_r101{EAGER}", None)
-        if slow is not None:
-            eager.append(f"oognet_r101{EAGER}_{size}: {slow} ms")
-            if base is not None:
-                eager.append(f"ratio{EAGER}_{size}: {slow / base:.2f}")
+        variants = {v: named.pop(f"oognet_r101{v}", None) for v in VARIANTS}
         lines += [f"{n}_{size}: {ms} ms" for n, ms in named.items()]
         if len(named) == 2:
             lines.append(f"ratio_{size}: {named['oognet_r101'] / named['frcnn_r50_fpn']:.2f}")
+        for v, ms in variants.items():
+            if ms is None:
+                continue
+            out = eager if v == EAGER else lines
+            out.append(f"oognet_r101{v}_{size}: {ms} ms")
+            if base is not None:
+                out.append(f"ratio{v}_{size}: {ms / base:.2f}")
     return eager + lines
 
 

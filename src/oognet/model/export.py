@@ -293,7 +293,8 @@ def _program_metadata(path: Path) -> dict[str, Any] | None:
 
 
 def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device = "cpu",
-                        min_score: float = 0.0, fast: bool = True) -> GraspDetector:
+                        min_score: float = 0.0, fast: bool = True,
+                        precision: str = "float32", engine: str = "torch") -> GraspDetector:
     """A :class:`GraspDetector` from an exported program (:func:`export_oognet`) or a
     checkpoint (:func:`save_oognet`), on ``device``. Anything else raises ``ValueError``
     naming the file; a missing file ``FileNotFoundError``.
@@ -309,7 +310,13 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
     fast : bool
         For a checkpoint: run its fast inference copy
         (:func:`oognet.model.inference.optimise_for_inference`; the same detections and
-        grasps up to float rounding). An exported program runs as it was exported.
+        grasps up to float rounding, the grasp branch run only on the detections of at least
+        ``min_score``). An exported program runs as it was exported.
+    precision : {"float32", "bfloat16"}
+        The fast copy's number format (``"bfloat16"`` changes outputs by its rounding).
+    engine : {"torch", "onnxruntime"}
+        What runs the fast copy's heavy parts (``"onnxruntime"``: float32 on the CPU, the
+        ``onnx`` extra).
 
     Returns
     -------
@@ -320,6 +327,12 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such model file")
     meta = _program_metadata(path)
+    if (precision != "float32" or engine != "torch") and (meta is not None or not fast):
+        raise ValueError(f"{path}: precision={precision!r}, engine={engine!r} need a checkpoint "
+                         f"loaded with fast=True (an exported program and the eager model run "
+                         f"in float32 in torch)")
+    if engine == "onnxruntime" and torch.device(device).type != "cpu":
+        raise ValueError(f"{path}: engine='onnxruntime' runs on the CPU, not on {device}")
     if meta is not None:
         try:
             with _torchscript():
@@ -332,5 +345,6 @@ def load_grasp_detector(path: str | os.PathLike[str], device: str | torch.device
     meta.setdefault("class_names", payload["config"].get("class_names"))  # format /1
     model = _model_from(payload)
     if fast:
-        model = optimise_for_inference(model)
+        model = optimise_for_inference(model, precision=precision, min_score=min_score,
+                                       engine=engine)
     return GraspDetector(model.to(device), meta, device, min_score)

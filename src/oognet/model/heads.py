@@ -94,9 +94,10 @@ class RoIBoxHead(nn.Sequential):
         float rounding, at the cost of one reduction of the map instead of one per ROI and
         a pooling of ``reduced`` channels instead of ``C``. The 2×2 max pool commutes with
         adding a per-channel bias and with ReLU (monotone), so it comes first and the other
-        two run on a quarter of the cells.
+        two run on a quarter of the cells. The pool reads the ROIs channels_last, where the
+        CPU kernel is several times faster than on RoIAlign's NCHW output (same values).
         """
-        x = self[2](pooled)
+        x = self[2](pooled.contiguous(memory_format=torch.channels_last))
         bias = self[0].bias
         if bias is not None:
             x = x + bias.reshape(1, -1, 1, 1)

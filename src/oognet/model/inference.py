@@ -15,6 +15,29 @@ that one):
   pooling 1024 channels per proposal and reducing every pooled ROI (300 proposals x 14 x 14
   cells at 224 px: a 300x larger convolution than the map's 28 x 28 cells).
 * **channels_last** weights (optional): oneDNN's convolutions run faster on NHWC activations.
+* **ROI pooling split across threads** (:class:`SplitRoIPool`): torchvision's CPU RoIAlign
+  runs on one thread; the boxes are split into one chunk per torch thread and pooled
+  concurrently (the kernel releases the GIL), each ROI by the same kernel as before, so the
+  pooled features are bit for bit the eager ones.
+* **Detections below a score dropped before the grasp branch** (``min_score``, when given):
+  the grasp branch costs a ResNet deep end per detection, and a caller that keeps only
+  confident detections (the online system) need not pay for the others.
+
+One option changes the outputs, within bfloat16 rounding, and is therefore off by default:
+``precision="bfloat16"`` runs the convolution and matrix-product heavy parts (the two
+streams, the RPN's 3x3 convolution, the class/box head's FC layers or ResNet trunk, the grasp
+trunk) in bfloat16, which oneDNN computes with the CPU's AVX-512 BF16 instructions (or the
+GPU's tensor cores) at up to twice the float32 rate. A CPU without AVX-512 (AVX2 only) has no
+fast bfloat16 kernels: there the option is several times slower than float32, and
+:class:`LowPrecision` warns on its first call (:func:`cpu_has_fast_bfloat16`). Every other
+part (RoIAlign, anchors, box decoding, NMS, the grasp decoder) stays float32, and so are all
+outputs. Whether the rounding matters is measured on a trained model's mAPg
+(``bench_oognet.py --mapg``).
+
+``engine="onnxruntime"`` (an option, off by default) runs the same heavy parts in ONNX
+Runtime instead of torch (:mod:`oognet.model.onnx_engine`), in float32: the same outputs up to
+float rounding. Which engine is faster depends on the CPU (``bench_oognet.py --onnxruntime``
+times both).
 
 The folded copy has no batch-norm parameters left, so its state dict is not a checkpoint:
 save the model it was made from (:func:`oognet.model.export.save_oognet`).
@@ -23,16 +46,23 @@ save the model it was made from (:func:`oognet.model.export.save_oognet`).
 from __future__ import annotations
 
 import copy
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 
+import numpy as np
 import torch
-from torch import nn
+from torch import Tensor, nn
 from torch.nn.utils.fusion import fuse_conv_bn_weights
 from torchvision.ops import FrozenBatchNorm2d
 
-from oognet.model.heads import RoIBoxHead
+from oognet.model.heads import RoIBoxHead, RoIResNetHead
 from oognet.model.model import OOGNet
+from oognet.model.onnx_engine import OnnxRuntimePart
 
 BATCH_NORMS = (nn.BatchNorm2d, FrozenBatchNorm2d)
+PRECISIONS = {"float32": torch.float32, "bfloat16": torch.bfloat16}
+ENGINES = ("torch", "onnxruntime")
 
 
 def _conv_bn_pairs(module: nn.Module) -> list[tuple[str, str]]:
@@ -70,8 +100,113 @@ def fold_batch_norm_(module: nn.Module) -> int:
     return folded
 
 
+@cache
+def _pool_threads(workers: int) -> ThreadPoolExecutor:
+    """One process-wide thread pool per worker count (a module holding a pool could not be
+    deep-copied or pickled)."""
+    return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="oognet-roi-pool")
+
+
+class SplitRoIPool(nn.Module):
+    """``pool`` (a ``MultiScaleRoIAlign``) with every image's boxes split into one chunk per
+    worker and the chunks pooled concurrently: the same ``(R, C, s, s)`` features in the same
+    order (image by image, box by box) as ``pool`` itself.
+
+    ``workers`` defaults to torch's thread count at call time; with one worker, or fewer
+    boxes than two per worker, it calls ``pool`` directly.
+    """
+
+    def __init__(self, pool: nn.Module, workers: int | None = None) -> None:
+        super().__init__()
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.pool = pool
+        self.workers = workers
+
+    def forward(self, features: dict[str, Tensor], boxes: list[Tensor],
+                image_shapes: list[tuple[int, int]]) -> Tensor:
+        workers = self.workers or torch.get_num_threads()
+        if workers < 2 or sum(b.shape[0] for b in boxes) < 2 * workers:
+            return self.pool(features, boxes, image_shapes)
+        split = [b.tensor_split(workers) for b in boxes]  # image -> its chunks
+        chunks = [[parts[k] for parts in split] for k in range(workers)]  # chunk -> images
+        pending = [_pool_threads(workers).submit(self.pool, features, c, image_shapes)
+                   for c in chunks[1:]]
+        pooled = [self.pool(features, chunks[0], image_shapes),
+                  *(p.result() for p in pending)]
+        per_chunk = [out.split([b.shape[0] for b in c])
+                     for out, c in zip(pooled, chunks, strict=True)]
+        return torch.cat([per_chunk[k][i] for i in range(len(boxes)) for k in range(workers)])
+
+
+@cache
+def cpu_has_fast_bfloat16() -> bool:
+    """Whether oneDNN has fast bfloat16 kernels on this CPU (AVX-512 and up); on an AVX2-only
+    CPU torch computes bfloat16 convolutions with generic code far slower than float32."""
+    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
+@cache
+def _warn_slow_bfloat16() -> None:
+    """Warn, once per process, that bfloat16 on this CPU is slower than float32."""
+    warnings.warn(f"precision='bfloat16' on a CPU without fast bfloat16 kernels (torch's CPU "
+                  f"capability: {torch.backends.cpu.get_cpu_capability()}): this runs several "
+                  "times slower than precision='float32'", RuntimeWarning, stacklevel=3)
+
+
+class LowPrecision(nn.Module):
+    """``module`` (one tensor in, one out) with its parameters in ``dtype``: its input is
+    cast to ``dtype`` and its output back to float32. Warns once if it runs bfloat16 on a CPU
+    without fast kernels for it (:func:`cpu_has_fast_bfloat16`)."""
+
+    def __init__(self, module: nn.Module, dtype: torch.dtype) -> None:
+        super().__init__()
+        self.module = module.to(dtype)
+        self.dtype = dtype
+
+    def forward(self, x: Tensor) -> Tensor:
+        if (x.device.type == "cpu" and self.dtype == torch.bfloat16
+                and not cpu_has_fast_bfloat16()):
+            _warn_slow_bfloat16()
+        return self.module(x.to(self.dtype)).float()
+
+
+def heavy_parts(model: OOGNet) -> dict[str, tuple[nn.Module, str]]:
+    """``model``'s convolution and matrix-product heavy parts (see the module docstring) by
+    name, each as ``(owner, key)``: the part is ``getattr(owner, key)``, so that it can be
+    replaced in place. The class/box head's 1x1 reduction is not one (it runs on the whole
+    map in :meth:`~oognet.model.heads.RoIBoxHead.reduce_map`)."""
+    heads = model.roi_heads
+    parts = {"rgb_stream": (model.backbone, "rgb_stream"),
+             "depth_stream": (model.backbone, "depth_stream"),
+             "rpn_conv": (model.rpn.head, "conv")}
+    if isinstance(heads.box_head, RoIBoxHead):
+        parts["box_head"] = (heads.box_head, "3")  # the two FC layers
+    elif isinstance(heads.box_head, RoIResNetHead):
+        parts["box_head"] = (heads.box_head, "0")  # the ResNet trunk
+    parts["grasp_trunk"] = (heads.grasp_head, "trunk")
+    return parts
+
+
+def onnxruntime_copies(model: OOGNet) -> dict[str, OnnxRuntimePart]:
+    """An ONNX Runtime copy (:class:`~oognet.model.onnx_engine.OnnxRuntimePart`) of each of
+    ``model``'s :func:`heavy_parts`, by name; ``model`` is not changed."""
+    heads = model.roi_heads
+    reduced = heads.box_head[0].out_channels if isinstance(heads.box_head, RoIBoxHead) else None
+    return {name: OnnxRuntimePart(getattr(owner, key), reduced if name == "box_head" else None)
+            for name, (owner, key) in heavy_parts(model).items()}
+
+
+def _lower_precision_(model: OOGNet, dtype: torch.dtype) -> None:
+    """Wrap ``model``'s :func:`heavy_parts` in :class:`LowPrecision`."""
+    for owner, key in heavy_parts(model).values():
+        setattr(owner, key, LowPrecision(getattr(owner, key), dtype))
+
+
 def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bool = True,
-                           channels_last: bool = True) -> OOGNet:
+                           channels_last: bool = True, split_pooling: bool = True,
+                           precision: str = "float32", min_score: float | None = None,
+                           engine: str = "torch") -> OOGNet:
     """An eval-mode copy of ``model`` with the fast inference path (see the module docstring).
 
     Parameters
@@ -85,15 +220,35 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
         ``resnet`` ablation head has no reduction and ignores it).
     channels_last : bool
         Store the convolution weights as channels_last (NHWC).
+    split_pooling : bool
+        Pool the ROIs on all torch threads (:class:`SplitRoIPool`).
+    precision : {"float32", "bfloat16"}
+        The number format of the heavy parts; ``"bfloat16"`` changes the outputs by its
+        rounding (see the module docstring).
+    min_score : float, optional
+        Drop the detections scoring below it before the grasp branch runs on them (which costs
+        a ResNet deep end per detection), instead of after. The class-wise NMS only lets a
+        box suppress lower-scored ones, so the detections kept are exactly those of the eager
+        model scoring at least ``min_score``. ``None`` keeps the model's own threshold.
+    engine : {"torch", "onnxruntime"}
+        What runs the heavy parts: torch, or ONNX Runtime on the CPU (float32 only; needs the
+        ``onnx`` extra; the parts are exported when the copy is made, and the copy cannot be
+        copied again or moved off the CPU).
 
     Returns
     -------
     OOGNet
-        The copy in eval mode; its ``detect`` and eval call return the same detections and
-        grasps as ``model.eval()`` up to float rounding.
+        The copy in eval mode; with ``precision="float32"`` its ``detect`` and eval call
+        return the same detections and grasps as ``model.eval()`` up to float rounding.
     """
     if not isinstance(model, OOGNet):
         raise TypeError(f"model must be an OOGNet, got {type(model).__name__}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {tuple(PRECISIONS)}, got {precision!r}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine == "onnxruntime" and precision != "float32":
+        raise ValueError(f"engine='onnxruntime' runs float32; got precision={precision!r}")
     fast = copy.deepcopy(model).eval()
     for p in fast.parameters():
         p.requires_grad_(False)
@@ -101,6 +256,17 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
         fold_batch_norm_(fast)
     fast.roi_heads.pool_reduced = pool_reduced and isinstance(fast.roi_heads.box_head,
                                                               RoIBoxHead)
+    if min_score is not None:  # torchvision keeps scores > score_thresh: just below min_score
+        below = float(np.nextafter(np.float32(min_score), np.float32(-np.inf)))
+        fast.roi_heads.score_thresh = max(fast.roi_heads.score_thresh, below)
+    if split_pooling:
+        fast.roi_heads.box_roi_pool = SplitRoIPool(fast.roi_heads.box_roi_pool)
+    if precision != "float32":
+        _lower_precision_(fast, PRECISIONS[precision])
+    if engine == "onnxruntime":
+        parts = heavy_parts(fast)
+        for name, part in onnxruntime_copies(fast).items():
+            setattr(*parts[name], part)
     if channels_last:
         fast = fast.to(memory_format=torch.channels_last)
     return fast

@@ -27,8 +27,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter, load_annotations
 from oognet.data.visualize import save_figure
 from oognet.sim.antipodal import ParallelGripper, antipodal_grasps
@@ -198,7 +198,7 @@ def generate_dataset(out: str | os.PathLike[str], n_images: int = THESIS_N_IMAGE
                        overwrite=overwrite) as writer:
         # closing(): on an error the workers end with the writer, not when collected
         with closing(_scenes(n_images, seed, camera, gripper, workers)) as scenes:
-            for got, tries in tqdm(scenes, total=n_images, desc="scenes", disable=not progress):
+            for got, tries in progress_bar(scenes, enabled=progress, total=n_images, desc="scenes"):
                 attempts += tries
                 image_id = writer.add_image(got["rgb"], got["depth_m"],
                                             layout=got["layout"], texture=got["texture"])

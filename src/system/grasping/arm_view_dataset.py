@@ -27,8 +27,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm.auto import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter
 from system.grasping.perception import SimulatorTruth
 from system.grasping.poses import aim_camera
@@ -83,7 +83,7 @@ def write_arm_view_dataset(out: str | os.PathLike[str], n_images: int, seed: int
             "view": "the arm camera's selection view of a Table 4.5 trial",
             "scene_key": [ARM_VIEW_KEY, "image index"], "grasps": "none (detection only)"}
     with DatasetWriter(out, list(CLASS_NAMES), info=info, overwrite=overwrite) as writer:
-        for i in tqdm(range(n_images), desc="arm views", disable=None if progress else True):
+        for i in progress_bar(range(n_images), enabled=progress, desc="arm views"):
             layout, target_class = frame_plan(i)
             scene = generated_scene(layout, target_class, seed, (ARM_VIEW_KEY, i))
             try:

@@ -11,13 +11,12 @@ controllers of :mod:`system.control`. ``--from-logs`` recomputes the tables from
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from bcirun.cli import RunOutputs
+from bcirun.progress import progress_bar
 from system.grasping.perception import DetectorPerception, SimulatorTruth
 from system.grasping.predictors import GroundTruthRectangles, OOGNetPredictor
 from system.grasping.scene import LAYOUTS
@@ -59,7 +58,7 @@ def run_methods(args: argparse.Namespace, log_dir: Path) -> list[TrialRecord]:
     predictor = OOGNetPredictor(args.oognet) if args.oognet else GroundTruthRectangles()
     records: list[TrialRecord] = []
     total = len(args.subjects) * args.trials * len(args.methods)
-    with tqdm(total=total, desc="online trials", disable=not sys.stderr.isatty()) as bar:
+    with progress_bar(total=total, desc="online trials") as bar:
         for method in args.methods:
             for subject in args.subjects:
                 if method == "proposed":

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter, GraspDatasetError, grasps_to_file
 from oognet.data.importers.common import SkipLog, read_corner_file, rectangles_mask
 
@@ -47,7 +47,7 @@ def import_cornell(src: str | os.PathLike[str], out: str | os.PathLike[str],
     if not rgb_files:
         raise GraspDatasetError(f"{src}: no <NN>/pcdXXXXr.png files")
     with DatasetWriter(out, ["object"], info={"source": "cornell"}, overwrite=overwrite) as w:
-        for rgb_path in tqdm(rgb_files, desc="cornell"):
+        for rgb_path in progress_bar(rgb_files, desc="cornell"):
             stem = rgb_path.name[:-len("r.png")]
             rgb = np.asarray(Image.open(rgb_path).convert("RGB"))
             shape = rgb.shape[:2]

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter, GraspDatasetError
 from oognet.data.importers.common import SkipLog, centres_on
 
@@ -48,7 +48,7 @@ def import_jacquard(src: str | os.PathLike[str], out: str | os.PathLike[str],
     if not rgb_files:
         raise GraspDatasetError(f"{src}: no <object>/*_RGB.png files")
     with DatasetWriter(out, ["object"], info={"source": "jacquard"}, overwrite=overwrite) as w:
-        for rgb_path in tqdm(rgb_files, desc="jacquard"):
+        for rgb_path in progress_bar(rgb_files, desc="jacquard"):
             stem = rgb_path.name[:-len("_RGB.png")]
             files = {k: rgb_path.with_name(f"{stem}_{k}") for k in
                      (f"{depth}_depth.tiff", "mask.png", "grasps.txt")}

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter, GraspDatasetError
 from oognet.data.importers.common import SkipLog, read_corner_file
 
@@ -43,7 +43,7 @@ def import_ocid_grasp(src: str | os.PathLike[str], out: str | os.PathLike[str],
     category = {i: k + 1 for k, i in enumerate(ids)}
     with DatasetWriter(out, [names[i] for i in ids], info={"source": "ocid_grasp"},
                        overwrite=overwrite) as w:
-        for ann, seq, name, seg in tqdm(samples, desc="ocid_grasp"):
+        for ann, seq, name, seg in progress_bar(samples, desc="ocid_grasp"):
             for sub in ("rgb", "depth"):
                 if not (seq / sub / name).is_file():
                     raise GraspDatasetError(f"{ann}: missing {seq / sub / name}")

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from tqdm import tqdm
 
+from bcirun.progress import progress_bar
 from oognet.data.format import DatasetWriter, GraspDatasetError
 from oognet.data.importers.common import SkipLog
 from oognet.metrics.rectangle import corners_to_grasps
@@ -49,7 +49,7 @@ def import_vmrd(src: str | os.PathLike[str], out: str | os.PathLike[str],
     category = {n: k + 1 for k, n in enumerate(names)}
     with DatasetWriter(out, names, info={"source": "vmrd", "depth": "none (RGB only)"},
                        overwrite=overwrite) as w:
-        for xml_path, objs in tqdm(parsed, desc="vmrd"):
+        for xml_path, objs in progress_bar(parsed, desc="vmrd"):
             img_path = src / "JPEGImages" / f"{xml_path.stem}.jpg"
             grasp_path = src / "Grasps" / f"{xml_path.stem}.txt"
             for f in (img_path, grasp_path):
