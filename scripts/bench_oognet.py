@@ -31,10 +31,12 @@ CHECKPOINT --dataset DIR`` scores a trained checkpoint on its test split through
 model and both fast paths (:mod:`oognet.evaluation.fast_path_scores`; ``oognet_fast_path_mapg.md``
 and ``mapg_<path>: <%>`` lines), which says whether bfloat16 costs accuracy.
 ``--onnxruntime`` times each heavy part of the float32 fast path in torch and in ONNX Runtime
-side by side (:mod:`oognet.evaluation.onnxruntime_parts`; ``oognet_onnxruntime_parts.md`` and
+side by side (:mod:`oognet.evaluation.engine_parts`; ``oognet_onnxruntime_parts.md`` and
 ``onnxruntime_parts_<frame>: <x>`` lines, torch's time over ONNX Runtime's), and the whole
 fast path with ONNX Runtime as its engine beside the others (``oognet_r101_ort_224`` and
-``ratio_ort_224`` lines). It writes
+``ratio_ort_224`` lines); ``--inductor`` times each heavy part in torch and compiled by
+``torch.compile`` with freezing (``oognet_inductor_parts.md``, ``inductor_parts_<frame>: <x>``
+lines). It writes
 ``bench_oognet.csv``, ``bench_oognet.md`` and ``run.json`` (the run record, with the rows)
 into ``--out``. A benchmark, not a test: it asserts nothing.
 """
@@ -48,6 +50,7 @@ import torch
 
 from bcirun.cli import RunOutputs, script_parser, write_outputs
 from bcirun.tables import markdown_table
+from oognet.evaluation.engine_parts import compare_parts, parts_total
 from oognet.evaluation.fast_path_scores import fast_path_mapg
 from oognet.evaluation.latency import (
     MODELS,
@@ -65,7 +68,6 @@ from oognet.evaluation.latency import (
     steps_markdown,
     summary_lines,
 )
-from oognet.evaluation.onnxruntime_parts import compare_parts, parts_total
 from oognet.model.inference import optimise_for_inference
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,19 +92,19 @@ def profile_table(sizes: list[tuple[int, int]], settings: BenchSettings) -> str:
     return profile_markdown(profiles)
 
 
-def onnxruntime_table(sizes: list[tuple[int, int]], settings: BenchSettings
-                      ) -> tuple[str, list[str]]:
-    """:func:`compare_parts` of OOGNet ResNet-101's float32 fast path at every frame size, as
-    Markdown, and one ``onnxruntime_parts_<frame>: <x>`` line per frame."""
+def engine_table(engine: str, sizes: list[tuple[int, int]], settings: BenchSettings
+                 ) -> tuple[str, list[str]]:
+    """:func:`compare_parts` of OOGNet ResNet-101's float32 fast path in ``engine`` at every
+    frame size, as Markdown, and one ``<engine>_parts_<frame>: <x>`` line per frame."""
     rows, lines = [], []
     for size in sizes:
         rgb, depth = frame(0, size)
         parts = compare_parts(inference_model("oognet_resnet101", settings.detections, size),
-                              rgb, depth, runs=settings.runs, warmup=settings.warmup,
-                              threads=settings.threads)
+                              rgb, depth, engine=engine, runs=settings.runs,
+                              warmup=settings.warmup, threads=settings.threads)
         total = parts_total(parts)
         rows += [{"frame": frame_name(size), **r} for r in (*parts, total)]
-        lines.append(f"onnxruntime_parts_{frame_name(size)}: {total['speedup']}x")
+        lines.append(f"{engine}_parts_{frame_name(size)}: {total['speedup']}x")
     return markdown_table(list(rows[0]), [list(r.values()) for r in rows]) + "\n", lines
 
 
@@ -137,6 +139,9 @@ def main() -> None:
                     help="time the fast path's heavy parts in torch and in ONNX Runtime "
                          "(oognet_onnxruntime_parts.md), and the fast path on ONNX Runtime "
                          "beside the others (needs the onnx extra)")
+    ap.add_argument("--inductor", action="store_true",
+                    help="time the fast path's heavy parts in torch and compiled by "
+                         "torch.compile with freezing (oognet_inductor_parts.md)")
     ap.add_argument("--dataset", help="the grasp dataset folder of --mapg")
     ap.add_argument("--split-seed", type=int, default=0,
                     help="the seed of --mapg's 4:1 split (the training run's seed)")
@@ -147,8 +152,9 @@ def main() -> None:
         args.runs, args.warmup, args.batch = min(args.runs, 3), 1, 1
     if args.device == "cuda" and not torch.cuda.is_available():
         ap.error("--device cuda but torch sees no CUDA device")
-    if args.onnxruntime and args.device != "cpu":
-        ap.error("--onnxruntime compares the engines on the CPU: leave out --device cuda")
+    for flag in ("onnxruntime", "inductor"):
+        if getattr(args, flag) and args.device != "cpu":
+            ap.error(f"--{flag} compares the engines on the CPU: leave out --device cuda")
     if bool(args.mapg) != bool(args.dataset):
         ap.error("--mapg and --dataset go together")
     settings = BenchSettings(args.device, args.threads, args.runs, args.warmup, args.batch,
@@ -180,16 +186,19 @@ def main() -> None:
         print(texts["oognet_cost.md"])
         cost_lines = [f"cost_{r['model']}_{r['frame']}: {r['gflop']} GFLOP {r['gb_moved']} GB"
                       for r in costs]
-    ort_lines = []
-    if args.onnxruntime:
-        texts["oognet_onnxruntime_parts.md"], ort_lines = onnxruntime_table(args.sizes, settings)
-        print(texts["oognet_onnxruntime_parts.md"])
+    engine_lines = []
+    for engine in ("onnxruntime", "inductor"):
+        if getattr(args, engine):
+            name = f"oognet_{engine}_parts.md"
+            texts[name], lines = engine_table(engine, args.sizes, settings)
+            print(texts[name])
+            engine_lines += lines
     rows = bench(args.models, settings, args.sizes, train=not args.no_train)
     texts["bench_oognet.md"] = table = markdown(rows)
     write_outputs(args.out, RunOutputs(
         {"bench_oognet.csv": rows}, texts, table.rstrip("\n"),
         {"settings": asdict(settings), "torch": torch.__version__, "rows": rows}), args)
-    print("\n".join([*mapg_lines, *cost_lines, *ort_lines, *summary_lines(rows)]))
+    print("\n".join([*mapg_lines, *cost_lines, *engine_lines, *summary_lines(rows)]))
 
 
 if __name__ == "__main__":
