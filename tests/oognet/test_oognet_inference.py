@@ -17,9 +17,11 @@ from oognet.model import OOGNet, inference, oognet
 from oognet.model.heads import roi_pool
 from oognet.model.inference import (
     LowPrecision,
+    OneDnnLinear,
     SplitRoIPool,
     fold_batch_norm_,
     heavy_parts,
+    onednn_linear_,
     optimise_for_inference,
 )
 from oognet.model.onnx_engine import OnnxRuntimePart
@@ -76,8 +78,10 @@ def assert_same_detections(fast: list[dict[str, torch.Tensor]],
 @pytest.mark.parametrize("norm", ["bn", "frozen_bn"])
 @pytest.mark.parametrize("options", [{}, {"pool_reduced": False, "channels_last": False},
                                      {"fold_bn": False, "channels_last": False},
-                                     {"fold_bn": False, "pool_reduced": False}],
-                         ids=["all", "fold_bn", "pool_reduced", "channels_last"])
+                                     {"fold_bn": False, "pool_reduced": False},
+                                     {"fold_bn": False, "pool_reduced": False,
+                                      "channels_last": False}],
+                         ids=["all", "fold_bn", "pool_reduced", "channels_last", "onednn_linear"])
 def test_fast_path_returns_the_eager_detections_and_grasps(norm, options):
     eager = model_with_statistics(norm)
     fast = optimise_for_inference(eager, **options)
@@ -311,3 +315,43 @@ def test_onnxruntime_engine_refuses_what_it_cannot_run():
         optimise_for_inference(eager, engine="tensorrt")
     with pytest.raises(ValueError, match="runs float32"):
         optimise_for_inference(eager, engine="onnxruntime", precision="bfloat16")
+
+
+def _ops_run(fn) -> set[str]:
+    """The names of the operators ``fn()`` runs on the CPU."""
+    with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
+        fn()
+    return {e.key for e in prof.key_averages()}
+
+
+def test_onednn_linear_computes_what_linear_computes_in_onednn():
+    torch.manual_seed(0)
+    linear = nn.Linear(96, 40)
+    layer = OneDnnLinear.from_linear(linear)
+    assert layer.weight is linear.weight and layer.bias is linear.bias
+    x = torch.randn(7, 96)
+    with torch.inference_mode():
+        torch.testing.assert_close(layer(x), linear(x), rtol=1e-5, atol=1e-5)
+        assert "mkldnn::_linear_pointwise" in _ops_run(lambda: layer(x))
+        # other dtypes and shapes take nn.Linear's path, with the same result
+        torch.testing.assert_close(layer(x[None]), linear(x[None]), rtol=1e-5, atol=1e-5)
+        assert "mkldnn::_linear_pointwise" not in _ops_run(lambda: layer(x[None]))
+        bf16 = copy.deepcopy(layer).to(torch.bfloat16)
+        assert bf16(x.bfloat16()).dtype == torch.bfloat16
+    x.requires_grad_(True)
+    layer(x).sum().backward()  # needs gradients: nn.Linear's path, which has them
+    assert x.grad is not None and linear.weight.grad is not None
+
+
+def test_fast_path_runs_every_linear_layer_of_the_heads_through_onednn():
+    eager = model_with_statistics("frozen_bn")
+    n_linear = sum(type(m) is nn.Linear for m in eager.roi_heads.modules())
+    assert n_linear >= 5  # two FC layers of the class/box head, its predictor, the grasp FCs
+    fast = optimise_for_inference(eager)
+    assert sum(isinstance(m, OneDnnLinear) for m in fast.roi_heads.modules()) == n_linear
+    assert not any(type(m) is nn.Linear for m in fast.modules())
+    assert onednn_linear_(fast) == 0  # nothing left to replace
+    assert sum(type(m) is nn.Linear for m in eager.roi_heads.modules()) == n_linear  # unchanged
+    rgb, depth = frames()
+    with torch.inference_mode():
+        assert "mkldnn::_linear_pointwise" in _ops_run(lambda: fast(rgb, depth))

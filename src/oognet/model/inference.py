@@ -19,6 +19,10 @@ that one):
   runs on one thread; the boxes are split into one chunk per torch thread and pooled
   concurrently (the kernel releases the GIL), each ROI by the same kernel as before, so the
   pooled features are bit for bit the eager ones.
+* **The heads' fully connected layers through oneDNN** (:class:`OneDnnLinear`): torch computes
+  a float32 ``nn.Linear`` on the CPU with MKL's SGEMM, which on an AMD CPU can run at about
+  half the rate of oneDNN's matrix product (``docs/results/oognet_profile.md``); the same
+  product in oneDNN, same weights.
 * **Detections below a score dropped before the grasp branch** (``min_score``, when given):
   the grasp branch costs a ResNet deep end per detection, and a caller that keeps only
   confident detections (the online system) need not pay for the others.
@@ -36,8 +40,7 @@ outputs. Whether the rounding matters is measured on a trained model's mAPg
 
 ``engine="onnxruntime"`` (an option, off by default) runs the same heavy parts in ONNX
 Runtime instead of torch (:mod:`oognet.model.onnx_engine`), in float32: the same outputs up to
-float rounding. Which engine is faster depends on the CPU (``bench_oognet.py --onnxruntime``
-times both).
+float rounding (``bench_oognet.py --onnxruntime`` times both engines).
 
 The folded copy has no batch-norm parameters left, so its state dict is not a checkpoint:
 save the model it was made from (:func:`oognet.model.export.save_oognet`).
@@ -171,6 +174,42 @@ class LowPrecision(nn.Module):
         return self.module(x.to(self.dtype)).float()
 
 
+class OneDnnLinear(nn.Linear):
+    """``nn.Linear`` whose float32 CPU product runs in oneDNN (``mkldnn._linear_pointwise``,
+    the kernel inductor calls for a linear layer) instead of MKL's SGEMM; any other dtype or
+    device, an input of other than 2 dimensions, one that needs gradients, and tracing (ONNX
+    export, ``torch.compile``, which choose their own kernels) take ``nn.Linear``'s own path.
+    Same weights, same result up to float rounding."""
+
+    @classmethod
+    def from_linear(cls, linear: nn.Linear) -> OneDnnLinear:
+        """The layer computing what ``linear`` computes, sharing its parameters."""
+        layer = cls.__new__(cls)
+        nn.Module.__init__(layer)
+        layer.in_features, layer.out_features = linear.in_features, linear.out_features
+        layer.weight, layer.bias = linear.weight, linear.bias
+        return layer
+
+    def forward(self, x: Tensor) -> Tensor:
+        if (x.device.type == "cpu" and x.dtype == self.weight.dtype == torch.float32
+                and x.dim() == 2 and torch.backends.mkldnn.is_available()
+                and not (torch.is_grad_enabled() and (x.requires_grad
+                                                       or self.weight.requires_grad))
+                and not (torch.compiler.is_compiling() or torch.jit.is_tracing())):
+            return torch.ops.mkldnn._linear_pointwise(x, self.weight, self.bias, "none", [], "")
+        return super().forward(x)
+
+
+def onednn_linear_(module: nn.Module) -> int:
+    """Replace every ``nn.Linear`` under ``module`` by its :class:`OneDnnLinear`, in place;
+    returns how many were replaced."""
+    found = [(parent, name, child) for parent in module.modules()
+             for name, child in parent.named_children() if type(child) is nn.Linear]
+    for parent, name, child in found:
+        setattr(parent, name, OneDnnLinear.from_linear(child))
+    return len(found)
+
+
 def heavy_parts(model: OOGNet) -> dict[str, tuple[nn.Module, str]]:
     """``model``'s convolution and matrix-product heavy parts (see the module docstring) by
     name, each as ``(owner, key)``: the part is ``getattr(owner, key)``, so that it can be
@@ -205,8 +244,8 @@ def _lower_precision_(model: OOGNet, dtype: torch.dtype) -> None:
 
 def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bool = True,
                            channels_last: bool = True, split_pooling: bool = True,
-                           precision: str = "float32", min_score: float | None = None,
-                           engine: str = "torch") -> OOGNet:
+                           onednn_linear: bool = True, precision: str = "float32",
+                           min_score: float | None = None, engine: str = "torch") -> OOGNet:
     """An eval-mode copy of ``model`` with the fast inference path (see the module docstring).
 
     Parameters
@@ -222,6 +261,9 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
         Store the convolution weights as channels_last (NHWC).
     split_pooling : bool
         Pool the ROIs on all torch threads (:class:`SplitRoIPool`).
+    onednn_linear : bool
+        Run the heads' float32 fully connected layers in oneDNN on the CPU
+        (:class:`OneDnnLinear`).
     precision : {"float32", "bfloat16"}
         The number format of the heavy parts; ``"bfloat16"`` changes the outputs by its
         rounding (see the module docstring).
@@ -267,6 +309,8 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
         parts = heavy_parts(fast)
         for name, part in onnxruntime_copies(fast).items():
             setattr(*parts[name], part)
+    if onednn_linear:
+        onednn_linear_(fast.roi_heads)
     if channels_last:
         fast = fast.to(memory_format=torch.channels_last)
     return fast
