@@ -80,8 +80,11 @@ def assert_same_detections(fast: list[dict[str, torch.Tensor]],
                                      {"fold_bn": False, "channels_last": False},
                                      {"fold_bn": False, "pool_reduced": False},
                                      {"fold_bn": False, "pool_reduced": False,
-                                      "channels_last": False}],
-                         ids=["all", "fold_bn", "pool_reduced", "channels_last", "onednn_linear"])
+                                      "channels_last": False, "separable_pooling": False},
+                                     {"fold_bn": False, "pool_reduced": False,
+                                      "channels_last": False, "onednn_linear": False}],
+                         ids=["all", "fold_bn", "pool_reduced", "channels_last", "onednn_linear",
+                              "separable_pooling"])
 def test_fast_path_returns_the_eager_detections_and_grasps(norm, options):
     eager = model_with_statistics(norm)
     fast = optimise_for_inference(eager, **options)
@@ -206,7 +209,7 @@ def test_split_pooling_returns_the_pooled_features_bit_for_bit(workers):
 
 def test_fast_path_with_split_pooling_on_two_threads_is_the_eager_model(monkeypatch):
     eager = model_with_statistics("bn")
-    fast = optimise_for_inference(eager)
+    fast = optimise_for_inference(eager, separable_pooling=False)
     assert isinstance(fast.roi_heads.box_roi_pool, SplitRoIPool)
     monkeypatch.setattr(fast.roi_heads.box_roi_pool, "workers", 2)
     rgb, depth = frames()

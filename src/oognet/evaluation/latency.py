@@ -63,12 +63,15 @@ SUMMARY_NAMES = {"oognet_resnet101": "oognet_r101", "fasterrcnn_resnet50_fpn": "
 FAST_PATH_STEPS = {
     "eager": None,
     "+ batch norm folded": {"pool_reduced": False, "channels_last": False,
-                            "split_pooling": False, "onednn_linear": False},
-    "+ reduction before ROI pooling": {"channels_last": False, "split_pooling": False,
-                                       "onednn_linear": False},
-    "+ channels_last": {"split_pooling": False, "onednn_linear": False},
-    "+ ROI pooling on all threads": {"onednn_linear": False},
-    "+ FC layers through oneDNN": {},
+                            "separable_pooling": False, "split_pooling": False,
+                            "onednn_linear": False},
+    "+ reduction before ROI pooling": {"channels_last": False, "separable_pooling": False,
+                                       "split_pooling": False, "onednn_linear": False},
+    "+ channels_last": {"separable_pooling": False, "split_pooling": False,
+                        "onednn_linear": False},
+    "+ ROI pooling on all threads": {"separable_pooling": False, "onednn_linear": False},
+    "+ FC layers through oneDNN": {"separable_pooling": False},
+    "+ RoIAlign as two matrix products per ROI": {},
     "+ bfloat16 (changes outputs by its rounding)": {"precision": "bfloat16"},
 }
 # The record_function scopes of one OOGNet inference call, in call order

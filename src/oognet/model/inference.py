@@ -15,10 +15,13 @@ that one):
   pooling 1024 channels per proposal and reducing every pooled ROI (300 proposals x 14 x 14
   cells at 224 px: a 300x larger convolution than the map's 28 x 28 cells).
 * **channels_last** weights (optional): oneDNN's convolutions run faster on NHWC activations.
-* **ROI pooling split across threads** (:class:`SplitRoIPool`): torchvision's CPU RoIAlign
-  runs on one thread; the boxes are split into one chunk per torch thread and pooled
-  concurrently (the kernel releases the GIL), each ROI by the same kernel as before, so the
-  pooled features are bit for bit the eager ones.
+* **RoIAlign as two matrix products per ROI** (:class:`~oognet.model.separable_roi_align.
+  SeparableRoIPool`): RoIAlign with a fixed sampling ratio is separable into a row and a
+  column weight matrix, ``A_y F A_x^T``, which oneDNN/MKL multiply on all threads, instead of
+  torchvision's CPU kernel's scattered bilinear reads on one thread; the same features up to
+  float rounding. Without it (``separable_pooling=False``) the boxes can instead be split into
+  one chunk per torch thread and pooled concurrently by torchvision's kernel
+  (:class:`SplitRoIPool`, bit for bit the eager features).
 * **The heads' fully connected layers through oneDNN** (:class:`OneDnnLinear`): torch computes
   a float32 ``nn.Linear`` on the CPU with MKL's SGEMM, which on an AMD CPU can run at about
   half the rate of oneDNN's matrix product (``docs/results/oognet_profile.md``); the same
@@ -62,6 +65,7 @@ from torchvision.ops import FrozenBatchNorm2d
 from oognet.model.heads import RoIBoxHead, RoIResNetHead
 from oognet.model.model import OOGNet
 from oognet.model.onnx_engine import OnnxRuntimePart
+from oognet.model.separable_roi_align import SeparableRoIPool
 
 BATCH_NORMS = (nn.BatchNorm2d, FrozenBatchNorm2d)
 PRECISIONS = {"float32": torch.float32, "bfloat16": torch.bfloat16}
@@ -243,9 +247,10 @@ def _lower_precision_(model: OOGNet, dtype: torch.dtype) -> None:
 
 
 def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bool = True,
-                           channels_last: bool = True, split_pooling: bool = True,
-                           onednn_linear: bool = True, precision: str = "float32",
-                           min_score: float | None = None, engine: str = "torch") -> OOGNet:
+                           channels_last: bool = True, separable_pooling: bool = True,
+                           split_pooling: bool = True, onednn_linear: bool = True,
+                           precision: str = "float32", min_score: float | None = None,
+                           engine: str = "torch") -> OOGNet:
     """An eval-mode copy of ``model`` with the fast inference path (see the module docstring).
 
     Parameters
@@ -259,8 +264,12 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
         ``resnet`` ablation head has no reduction and ignores it).
     channels_last : bool
         Store the convolution weights as channels_last (NHWC).
+    separable_pooling : bool
+        Compute the ROI pooling as two matrix products per ROI on the CPU
+        (:class:`~oognet.model.separable_roi_align.SeparableRoIPool`).
     split_pooling : bool
-        Pool the ROIs on all torch threads (:class:`SplitRoIPool`).
+        Without ``separable_pooling``: pool the ROIs with torchvision's kernel on all torch
+        threads (:class:`SplitRoIPool`).
     onednn_linear : bool
         Run the heads' float32 fully connected layers in oneDNN on the CPU
         (:class:`OneDnnLinear`).
@@ -301,7 +310,9 @@ def optimise_for_inference(model: OOGNet, fold_bn: bool = True, pool_reduced: bo
     if min_score is not None:  # torchvision keeps scores > score_thresh: just below min_score
         below = float(np.nextafter(np.float32(min_score), np.float32(-np.inf)))
         fast.roi_heads.score_thresh = max(fast.roi_heads.score_thresh, below)
-    if split_pooling:
+    if separable_pooling:
+        fast.roi_heads.box_roi_pool = SeparableRoIPool(fast.roi_heads.box_roi_pool)
+    elif split_pooling:
         fast.roi_heads.box_roi_pool = SplitRoIPool(fast.roi_heads.box_roi_pool)
     if precision != "float32":
         _lower_precision_(fast, PRECISIONS[precision])
