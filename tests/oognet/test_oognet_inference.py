@@ -327,6 +327,7 @@ def _ops_run(fn) -> set[str]:
     return {e.key for e in prof.key_averages()}
 
 
+@pytest.mark.skipif(not torch.backends.mkldnn.is_available(), reason="torch built without oneDNN")
 def test_onednn_linear_computes_what_linear_computes_in_onednn():
     torch.manual_seed(0)
     linear = nn.Linear(96, 40)
@@ -346,6 +347,7 @@ def test_onednn_linear_computes_what_linear_computes_in_onednn():
     assert x.grad is not None and linear.weight.grad is not None
 
 
+@pytest.mark.skipif(not torch.backends.mkldnn.is_available(), reason="torch built without oneDNN")
 def test_fast_path_runs_every_linear_layer_of_the_heads_through_onednn():
     eager = model_with_statistics("frozen_bn")
     n_linear = sum(type(m) is nn.Linear for m in eager.roi_heads.modules())
