@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from oognet.data.datamodule import split_image_ids
-from oognet.evaluation.fast_path_scores import PATHS, fast_path_mapg
+from oognet.evaluation.fast_path_scores import PATHS, fast_path_mapg, mapg_report
 from oognet.model import oognet, save_oognet
 
 
@@ -23,3 +23,6 @@ def test_scores_every_path_on_the_test_split(tmp_path, boxes_dataset):
     assert all(r["test_images"] == len(test_ids) == 3 for r in rows)
     assert all(0.0 <= r["mapg_pct"] <= 100.0 for r in rows)
     assert rows[0]["mapg_pct"] == rows[1]["mapg_pct"]  # float32 fast path: the eager outputs
+    table, lines = mapg_report(rows)
+    assert table.count("\n") == 2 + len(PATHS)  # header, rule, one line per path
+    assert lines == [f"mapg_{r['key']}: {r['mapg_pct']} %" for r in rows]

@@ -22,17 +22,19 @@ on ONNX Runtime is timed by :func:`oognet.evaluation.latency.bench_inference`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import torch
 from torch import Tensor, nn
 
+from bcirun.tables import markdown_table
 from bcirun.timing import time_side_by_side
+from oognet.evaluation.latency import BenchSettings, frame, frame_name, inference_model
 from oognet.model import OOGNet
 from oognet.model.inference import heavy_parts, onnxruntime_copies
 
-ENGINES = ("onnxruntime", "inductor")
+COMPARED_ENGINES = ("onnxruntime", "inductor")
 
 
 def part_inputs(model: OOGNet, rgb: Tensor, depth: Tensor) -> dict[str, Tensor]:
@@ -80,7 +82,7 @@ def engine_copies(model: OOGNet, engine: str) -> dict[str, nn.Module]:
     if engine == "inductor":
         return {name: InductorPart(getattr(owner, key))
                 for name, (owner, key) in heavy_parts(model).items()}
-    raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    raise ValueError(f"engine must be one of {COMPARED_ENGINES}, got {engine!r}")
 
 
 def _caller(part: nn.Module, x: Tensor) -> Callable[[None], Tensor]:
@@ -147,3 +149,20 @@ def parts_total(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "engine_median_ms": round(engine_ms, 1), "engine_p90_ms": "",
             "speedup": round(torch_ms / engine_ms, 2),
             "max_rel_diff": max(r["max_rel_diff"] for r in rows), "threads": rows[0]["threads"]}
+
+
+def engine_report(engine: str, sizes: Sequence[tuple[int, int]], settings: BenchSettings
+                  ) -> tuple[str, list[str]]:
+    """:func:`compare_parts` of OOGNet ResNet-101's float32 fast path (the benchmark's model
+    and frame) in ``engine`` at every frame size, with :func:`parts_total`, as Markdown, and
+    one ``<engine>_parts_<frame>: <x>`` line per frame."""
+    rows, lines = [], []
+    for size in sizes:
+        rgb, depth = frame(0, size)
+        parts = compare_parts(inference_model("oognet_resnet101", settings.detections, size),
+                              rgb, depth, engine=engine, runs=settings.runs,
+                              warmup=settings.warmup, threads=settings.threads)
+        total = parts_total(parts)
+        rows += [{"frame": frame_name(size), **r} for r in (*parts, total)]
+        lines.append(f"{engine}_parts_{frame_name(size)}: {total['speedup']}x")
+    return markdown_table(list(rows[0]), [list(r.values()) for r in rows]) + "\n", lines

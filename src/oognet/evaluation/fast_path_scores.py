@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from bcirun.tables import markdown_table
 from oognet.data.datamodule import split_image_ids
 from oognet.data.dataset import GraspDataset
 from oognet.data.format import load_annotations
@@ -61,3 +62,10 @@ def fast_path_mapg(checkpoint: str | os.PathLike[str], dataset: str | os.PathLik
         rows.append({"key": key, "path": name, "mapg_pct": round(100 * mapg, 2),
                      "test_images": len(samples)})
     return rows
+
+
+def mapg_report(rows: list[dict[str, Any]]) -> tuple[str, list[str]]:
+    """Rows of :func:`fast_path_mapg` as Markdown, and one ``mapg_<key>: <%> %`` line each."""
+    table = markdown_table(["path", "mAPg (%)", "test images"],
+                           [[r["path"], r["mapg_pct"], r["test_images"]] for r in rows]) + "\n"
+    return table, [f"mapg_{r['key']}: {r['mapg_pct']} %" for r in rows]

@@ -421,3 +421,25 @@ def profile_markdown(profiles: dict[str, dict[str, Any]]) -> str:
         ["operator", "ms per call", "calls per call"],
         [[o["op"], o["ms"], o["calls"]] for o in p["ops"]]) for n, p in profiles.items()]
     return table + "\n" + "\n".join(ops) + "\n"
+
+
+def profile_table(sizes: Sequence[tuple[int, int]], settings: BenchSettings) -> str:
+    """:func:`profile_inference` of OOGNet ResNet-101, eager and fast path, at every frame
+    size (up to 3 profiled calls), as Markdown."""
+    profiles = {}
+    for size in sizes:
+        eager = build("oognet_resnet101", settings.detections, size).eval()
+        for path, model in (("eager", eager), ("fast", optimise_for_inference(eager))):
+            profiles[f"{path}, {frame_name(size)}"] = profile_inference(
+                model, size, min(settings.runs, 3))
+    return profile_markdown(profiles)
+
+
+def cost_report(models: Sequence[str], detections: int, sizes: Sequence[tuple[int, int]]
+                ) -> tuple[str, list[str]]:
+    """:func:`cost_rows` as Markdown, and one ``cost_<model>_<frame>: <GFLOP> GFLOP <GB> GB``
+    line per row."""
+    costs = cost_rows(models, detections, sizes)
+    table = markdown_table(list(costs[0]), [list(r.values()) for r in costs]) + "\n"
+    return table, [f"cost_{r['model']}_{r['frame']}: {r['gflop']} GFLOP {r['gb_moved']} GB"
+                   for r in costs]

@@ -188,9 +188,8 @@ class OneDnnLinear(nn.Linear):
     @classmethod
     def from_linear(cls, linear: nn.Linear) -> OneDnnLinear:
         """The layer computing what ``linear`` computes, sharing its parameters."""
-        layer = cls.__new__(cls)
-        nn.Module.__init__(layer)
-        layer.in_features, layer.out_features = linear.in_features, linear.out_features
+        layer = cls(linear.in_features, linear.out_features, bias=linear.bias is not None,
+                    device="meta")  # no weights allocated: they are the ones of ``linear``
         layer.weight, layer.bias = linear.weight, linear.bias
         return layer
 
