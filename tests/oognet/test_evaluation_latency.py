@@ -1,9 +1,13 @@
 """The machine-readable summary of the OOGNet latency benchmark (:mod:`oognet.evaluation.latency`):
-one line per timed model and frame size, and OOGNet's ratio to Faster R-CNN where both ran."""
+one line per timed model and frame size, and OOGNet's ratio to Faster R-CNN where both ran; and
+the fast path's steps, each one change more than the one before."""
 
 from __future__ import annotations
 
-from oognet.evaluation.latency import frame_name, markdown, summary_lines
+import inspect
+
+from oognet.evaluation.latency import FAST_PATH_STEPS, frame_name, markdown, summary_lines
+from oognet.model.inference import optimise_for_inference
 
 
 def _row(model: str, frame: str, ms: float, benchmark: str = "inference") -> dict:
@@ -36,3 +40,20 @@ def test_the_markdown_names_the_frame_only_when_another_size_was_timed():
     wide = markdown([row, {**row, "frame": "480x640", "network_input_px": 480}]).splitlines()
     assert wide[0].startswith("| benchmark | model | frame | input (px) |")
     assert wide[3].startswith("| inference | oognet_resnet101 | 480x640 | 480 |")
+
+
+def test_fast_path_steps_add_one_change_each_and_end_at_the_defaults():
+    defaults = {k: v.default for k, v in
+                inspect.signature(optimise_for_inference).parameters.items() if k != "model"}
+    steps = list(FAST_PATH_STEPS.items())
+    assert steps[0] == ("eager", None)
+    resolved = [{**defaults, **options} for _, options in steps[1:]]
+    first = resolved[0]  # batch norm folded, every later change off
+    assert first["fold_bn"] is True and first["precision"] == "float32"
+    assert not any(first[k] for k in ("pool_reduced", "channels_last", "split_pooling",
+                                      "onednn_linear", "separable_pooling"))
+    for before, after in zip(resolved[:-1], resolved[1:], strict=True):
+        changed = {k for k in defaults if before[k] != after[k]}
+        assert len(changed) == 1, changed
+    assert resolved[-2] == defaults  # the float32 fast path as optimise_for_inference builds it
+    assert resolved[-1] == {**defaults, "precision": "bfloat16"}

@@ -78,7 +78,7 @@ def engine_copies(model: OOGNet, engine: str) -> dict[str, nn.Module]:
     """Each of ``model``'s :func:`heavy_parts` run by ``engine`` (see the module), by name;
     ``model`` is not changed (the inductor versions hold the parts themselves)."""
     if engine == "onnxruntime":
-        return dict(onnxruntime_copies(model))
+        return onnxruntime_copies(model)
     if engine == "inductor":
         return {name: InductorPart(getattr(owner, key))
                 for name, (owner, key) in heavy_parts(model).items()}

@@ -59,21 +59,33 @@ VARIANTS = (EAGER, BF16, ORT)
 # The machine-readable summary: model -> the name of its line
 SUMMARY_NAMES = {"oognet_resnet101": "oognet_r101", "fasterrcnn_resnet50_fpn": "frcnn_r50_fpn",
                  **{f"oognet_resnet101{v}": f"oognet_r101{v}" for v in VARIANTS}}
-# The fast inference path built up one change at a time: name -> optimise_for_inference options
-FAST_PATH_STEPS = {
-    "eager": None,
-    "+ batch norm folded": {"pool_reduced": False, "channels_last": False,
-                            "separable_pooling": False, "split_pooling": False,
-                            "onednn_linear": False},
-    "+ reduction before ROI pooling": {"channels_last": False, "separable_pooling": False,
-                                       "split_pooling": False, "onednn_linear": False},
-    "+ channels_last": {"separable_pooling": False, "split_pooling": False,
-                        "onednn_linear": False},
-    "+ ROI pooling on all threads": {"separable_pooling": False, "onednn_linear": False},
-    "+ FC layers through oneDNN": {"separable_pooling": False},
-    "+ RoIAlign as two matrix products per ROI": {},
-    "+ bfloat16 (changes outputs by its rounding)": {"precision": "bfloat16"},
-}
+# The fast inference path built up one change at a time, in order: step -> the
+# optimise_for_inference options it turns on (batch-norm folding is on from the first step)
+_STEP_OPTIONS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("+ batch norm folded", {}),
+    ("+ reduction before ROI pooling", {"pool_reduced": True}),
+    ("+ channels_last", {"channels_last": True}),
+    ("+ ROI pooling on all threads", {"split_pooling": True}),
+    ("+ FC layers through oneDNN", {"onednn_linear": True}),
+    ("+ RoIAlign as two matrix products per ROI", {"separable_pooling": True}),
+    ("+ bfloat16 (changes outputs by its rounding)", {"precision": "bfloat16"}),
+)
+
+
+def _cumulative_steps() -> dict[str, dict[str, Any] | None]:
+    """:data:`_STEP_OPTIONS` as the options of each step's whole model: the switches of the
+    steps so far on, the later boolean ones off (``None``: the eager model)."""
+    later_off = {k: False for _, on in _STEP_OPTIONS for k, v in on.items() if v is True}
+    steps: dict[str, dict[str, Any] | None] = {"eager": None}
+    options: dict[str, Any] = dict(later_off)
+    for step, on in _STEP_OPTIONS:
+        options = {**options, **on}
+        steps[step] = options
+    return steps
+
+
+# step -> optimise_for_inference options (None: the eager model)
+FAST_PATH_STEPS = _cumulative_steps()
 # The record_function scopes of one OOGNet inference call, in call order
 PROFILE_PARTS = ("transform", "backbone", "rpn", "box_head", "box_nms", "grasp_branch",
                  "postprocess")
